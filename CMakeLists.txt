@@ -1,0 +1,71 @@
+cmake_minimum_required(VERSION 3.25)
+project(demcal VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(DEMCAL_WERROR "Treat warnings as errors" ON)
+option(DEMCAL_BUILD_TESTS "Build the Catch2 test suites" ON)
+option(DEMCAL_NATIVE "Tune for the build machine (-march=native)" OFF)
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+# Warnings are applied per target through this interface library so that
+# third-party headers (Eigen, Ipopt) included as SYSTEM do not trip -Werror.
+add_library(demcal_warnings INTERFACE)
+target_compile_options(demcal_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+  -Wnon-virtual-dtor -Wcast-align -Wunused -Woverloaded-virtual
+  -Wdouble-promotion -Wimplicit-fallthrough $<$<BOOL:${DEMCAL_WERROR}>:-Werror>)
+if(DEMCAL_NATIVE)
+  add_compile_options(-march=native)
+endif()
+
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(nlohmann_json 3.10 REQUIRED)
+
+# The revision is baked in so every stored run names the code that produced it.
+execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+  OUTPUT_VARIABLE DEMCAL_GIT_REVISION OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT DEMCAL_GIT_REVISION)
+  set(DEMCAL_GIT_REVISION "unknown")
+endif()
+
+include(GNUInstallDirs)
+
+# Modules in dependency order (DEVELOPERS.md): each is one CMake library.
+set(DEMCAL_ALL_MODULES util engine doe surrogate optimizer db calibration experiments diagnosis)
+set(DEMCAL_MODULES util engine doe surrogate optimizer db calibration experiments diagnosis)
+# Developers may build a subset while other modules are in progress: -DDEMCAL_ONLY="util;engine".
+set(DEMCAL_ONLY "" CACHE STRING "Build only these modules (empty: all)")
+if(DEMCAL_ONLY)
+  set(DEMCAL_MODULES ${DEMCAL_ONLY})
+endif()
+foreach(module IN LISTS DEMCAL_MODULES)
+  if(EXISTS ${CMAKE_SOURCE_DIR}/${module}/CMakeLists.txt)
+    add_subdirectory(${module})
+  endif()
+endforeach()
+add_subdirectory(cli)
+
+if(DEMCAL_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+add_subdirectory(bench)
+
+# Installed CMake package: find_package(demcal) gives demcal::util and demcal::engine.
+include(CMakePackageConfigHelpers)
+install(EXPORT demcalTargets NAMESPACE demcal:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/demcal)
+configure_package_config_file(cmake/demcalConfig.cmake.in
+  ${CMAKE_BINARY_DIR}/demcalConfig.cmake INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/demcal)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/demcalConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/demcalConfig.cmake ${CMAKE_BINARY_DIR}/demcalConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/demcal)

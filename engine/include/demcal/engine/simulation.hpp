@@ -1,0 +1,135 @@
+#pragma once
+// The DEM engine's entry point, Ceres-style: a SimulationSetup (options and initial state) goes in,
+// a RunSummary comes out. Integration is velocity Verlet with gravity:
+//   v(t + dt/2) = v(t) + dt/2 F(t)/m,   x(t + dt) = x(t) + dt v(t + dt/2),
+//   F(t + dt) from x(t + dt) and v(t + dt/2),   v(t + dt) = v(t + dt/2) + dt/2 F(t + dt)/m,
+// and the same for spin with torque / I. Forces are accumulated without floating-point atomics
+// (per-pair buffer, then a fixed-order gather), so results are bit-identical for the same inputs,
+// whatever the thread count.
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "demcal/engine/material.hpp"
+#include "demcal/engine/neighbor.hpp"
+#include "demcal/engine/particles.hpp"
+#include "demcal/engine/walls.hpp"
+
+namespace demcal::engine {
+
+struct Domain {
+  Vec3 lo{-1.0, -1.0, -1.0};
+  Vec3 hi{1.0, 1.0, 1.0};
+  bool contains(const Vec3& x) const {
+    return x.x >= lo.x && x.x <= hi.x && x.y >= lo.y && x.y <= hi.y && x.z >= lo.z && x.z <= hi.z;
+  }
+};
+
+struct TimeStepOptions {
+  double dt = 0.0;                     // [s]
+  double max_rayleigh_fraction = 0.3;  // dt / T_R allowed (seed Eq. 16)
+  double max_contact_fraction = 0.1;   // dt / t_c allowed, t_c the shortest Hertz contact
+  double reference_speed = 0.0;        // impact speed for t_c [m/s]; 0 = estimated
+  bool force = false;                  // run even if a limit is exceeded
+};
+
+struct NeighborOptions {
+  double skin = 0.0;    // [m]; 0 = 0.4 r_min
+  bool reorder = true;  // spatially sort particle slots at each rebuild
+};
+
+struct FailureOptions {
+  double blowup_factor = 100.0;  // kinetic energy limit as a multiple of the energy scale
+  long check_interval = 100;     // steps between checks (and always at the end)
+};
+
+struct SimulationSetup {
+  std::vector<Material> materials;
+  std::vector<Interaction> interactions;
+  Particles particles;  // initial state (use Particles::add)
+  std::vector<Wall> walls;
+  Vec3 gravity{0.0, 0.0, -9.81};
+  Domain domain;
+  TimeStepOptions time_step;
+  NeighborOptions neighbor;
+  FailureOptions failure;
+  int threads = 0;  // 0 = all cores (OMP default)
+};
+
+/// The time step measured against the two limits.
+struct TimeStepReport {
+  double dt = 0.0;
+  double rayleigh_time = 0.0;  // T_R = pi r sqrt(rho/G) / (0.1631 nu + 0.8766), smallest particle
+  double contact_time = 0.0;   // shortest Hertz contact at the reference speed
+  double reference_speed = 0.0;
+  double rayleigh_fraction = 0.0;
+  double contact_fraction = 0.0;
+  bool ok = true;
+  std::string problem;  // why it is refused, when !ok
+};
+
+enum class RunStatus { completed, nan, blowup, lost_particles };
+const char* to_string(RunStatus s);
+
+struct Energies {
+  double kinetic = 0.0;     // sum (1/2) m v^2 [J]
+  double rotational = 0.0;  // sum (1/2) I w^2 [J]
+  double elastic = 0.0;     // stored in contact springs [J]
+  double potential = 0.0;   // gravitational, -sum m g . x [J]
+  double total() const { return kinetic + rotational + elastic + potential; }
+};
+
+struct RunSummary {
+  RunStatus status = RunStatus::completed;
+  std::string reason;
+  long steps = 0;
+  double time = 0.0;
+  double wall_seconds = 0.0;
+  Energies energies;
+  long neighbor_builds = 0;
+  int threads = 1;
+};
+
+/// Rayleigh time step of a sphere (seed Eq. 16) [s].
+double rayleigh_time(double radius, double density, double shear_modulus, double poisson);
+
+class Simulation {
+public:
+  /// Validates the setup (materials, interactions, time step) and builds the first neighbour list.
+  /// Throws InputError for an invalid setup.
+  explicit Simulation(SimulationSetup setup);
+  ~Simulation();
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
+
+  /// One velocity-Verlet step.
+  void step();
+  /// Checks NaN, energy blow-up and particles leaving the domain.
+  RunStatus check(std::string& reason) const;
+  /// Runs for a simulated duration; the observer (if any) is called after every step and may
+  /// return false to stop early. Stops with a status at the first failed check.
+  RunSummary run(double duration, const std::function<bool(const Simulation&)>& observer = {});
+
+  double time() const;
+  long steps() const;
+  double dt() const;
+  int threads() const;
+  const Particles& particles() const;
+  const std::vector<Wall>& walls() const;
+  const std::vector<Material>& materials() const;
+  Energies energies() const;
+  const TimeStepReport& time_step_report() const;
+  std::size_t contact_count() const;
+  const NeighborList& neighbor_list() const;
+
+  /// Checks a setup's time step against the Rayleigh and contact limits (no exception).
+  static TimeStepReport check_time_step(const SimulationSetup& setup);
+
+  struct Impl;
+
+private:
+  std::unique_ptr<Impl> impl_;
+};
+
+} // namespace demcal::engine

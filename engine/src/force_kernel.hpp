@@ -1,0 +1,227 @@
+#pragma once
+// The generic contact loop, written once and instantiated per contact law (HOOMD-blue style).
+#include <cmath>
+#include <limits>
+#include <memory>
+
+#include "demcal/engine/contact_laws.hpp"
+#include "demcal/util/error.hpp"
+#include "state.hpp"
+
+namespace demcal::engine {
+
+template <class PairLaw, class WallLaw> class ForceKernelT final : public ForceKernel {
+public:
+  using PP = typename PairLaw::Params;
+  using PH = typename PairLaw::History;
+  using WP = typename WallLaw::Params;
+  using WH = typename WallLaw::History;
+
+  ForceKernelT(std::vector<PP> pair_params, std::vector<WP> wall_params, std::size_t n_materials)
+      : pp_(std::move(pair_params)), wp_(std::move(wall_params)), nm_(n_materials) {}
+
+  void compute(EngineState& s) override {
+    Particles& p = s.p;
+    const std::size_t n = p.size();
+    const NeighborList& L = s.list;
+    const double dt = s.dt;
+    s.pair_force.resize(L.pairs());
+    PairForce* pf = s.pair_force.data();
+    PH* hist = ph_.data();
+
+    // 1. Pair forces into the pair buffer: each pair is computed once and written to its own slot.
+#pragma omp parallel for schedule(dynamic, 256)
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vec3 xi = p.x[i], vi = p.v[i], wi = p.w[i];
+      const double ri = p.r[i], mi = p.m[i], inv_ii = p.inv_i[i];
+      const std::size_t row = static_cast<std::size_t>(p.material[i]) * nm_;
+      for (std::uint32_t k = L.offset[i]; k < L.offset[i + 1]; ++k) {
+        const std::uint32_t j = L.j[k];
+        const Vec3 d = p.x[j] - xi;
+        const double rsum = ri + p.r[j];
+        const double d2 = norm2(d);
+        if (d2 >= rsum * rsum) {
+          hist[k] = PH{};
+          pf[k] = PairForce{};
+          continue;
+        }
+        const double dist = std::sqrt(d2);
+        const double delta = rsum - dist;
+        const Vec3 nrm = d * (1.0 / dist);
+        const double rci = ri - 0.5 * delta, rcj = p.r[j] - 0.5 * delta;
+        const Vec3 wj = p.w[j];
+        const Vec3 vrel = vi - p.v[j] + cross(wi * rci + wj * rcj, nrm);
+        const double mj = p.m[j];
+        const ContactKinematics c{delta, nrm, vrel, ri * p.r[j] / rsum, mi * mj / (mi + mj), dt};
+        const PP& prm = pp_[row + static_cast<std::size_t>(p.material[j])];
+        const ContactForce cf = PairLaw::eval(prm, c, hist[k]);
+        const Vec3 nxf = cross(nrm, cf.f);
+        const Vec3 mr =
+            rolling_torque(prm.mu_r, cf.fn, c.Rstar, wi - wj, 1.0 / (inv_ii + p.inv_i[j]), dt);
+        pf[k] = PairForce{cf.f, nxf * rci + mr, nxf * rcj - mr};
+      }
+    }
+
+    // 2. Gather per particle in a fixed order, add walls and gravity; wall reactions summed per
+    //    fixed-size block.
+    const std::size_t nw = s.walls.size();
+    const std::size_t nblocks = (n + kBlock - 1) / kBlock;
+    s.block_sums.assign(nblocks * nw, WallSums{});
+    WH* wh = wh_.data();
+    const Vec3 g = s.gravity;
+#pragma omp parallel for schedule(static)
+    for (std::size_t b = 0; b < nblocks; ++b) {
+      WallSums* sums = s.block_sums.data() + b * nw;
+      const std::size_t end = std::min(n, (b + 1) * kBlock);
+      for (std::size_t i = b * kBlock; i < end; ++i) {
+        Vec3 f = g * p.m[i], t{};
+        for (std::uint32_t k = L.offset[i]; k < L.offset[i + 1]; ++k) {
+          f += pf[k].f;
+          t += pf[k].ti;
+        }
+        for (std::uint32_t q = L.t_offset[i]; q < L.t_offset[i + 1]; ++q) {
+          const PairForce& e = pf[L.t_pair[q]];
+          f -= e.f;
+          t += e.tj;
+        }
+        for (std::size_t w = 0; w < nw; ++w) {
+          const Wall& wall = s.walls[w];
+          WH& h = wh[w * n + i];
+          const WallContact wc = wall.closest(p.x[i], p.r[i]);
+          if (!(wc.delta > 0.0)) {
+            h = WH{};
+            continue;
+          }
+          const double rc = p.r[i] - 0.5 * wc.delta;
+          const Vec3 vrel = p.v[i] + cross(p.w[i] * rc, wc.n) - wall.surface_velocity(wc.point);
+          const ContactKinematics c{wc.delta, wc.n, vrel, p.r[i], p.m[i], dt};
+          const WP& prm =
+              wp_[static_cast<std::size_t>(p.material[i]) * nm_ + static_cast<std::size_t>(wall.material)];
+          const ContactForce cf = WallLaw::eval(prm, c, h);
+          const Vec3 mr = rolling_torque(prm.mu_r, cf.fn, p.r[i], p.w[i] - wall.angular_velocity(),
+                                         1.0 / p.inv_i[i], dt);
+          f += cf.f;
+          t += cross(wc.n, cf.f) * rc + mr;
+          sums[w].f -= cf.f;
+          sums[w].t += cross(wc.point - wall.current_torque_point, -cf.f) - mr;
+        }
+        p.f[i] = f;
+        p.t[i] = t;
+      }
+    }
+    for (std::size_t w = 0; w < nw; ++w) {
+      Vec3 f{}, t{};
+      for (std::size_t b = 0; b < nblocks; ++b) {
+        f += s.block_sums[b * nw + w].f;
+        t += s.block_sums[b * nw + w].t;
+      }
+      s.walls[w].force = f;
+      s.walls[w].torque = t;
+    }
+  }
+
+  void remap(const NeighborList& old_list, const NeighborList& new_list,
+             const std::vector<std::uint32_t>& order, std::size_t n_walls) override {
+    const std::size_t n = order.size();
+    std::vector<PH> fresh(new_list.pairs());
+    if (!ph_.empty()) {
+#pragma omp parallel for schedule(static)
+      for (std::size_t a = 0; a < n; ++a) {
+        const std::uint32_t oa = order[a];
+        for (std::uint32_t k = new_list.offset[a]; k < new_list.offset[a + 1]; ++k) {
+          const std::uint32_t ob = order[new_list.j[k]];
+          // The pair was stored as (min, max) of the old slots; flip when the order swapped.
+          const bool swapped = ob < oa;
+          const std::int64_t old = swapped ? old_list.find(ob, oa) : old_list.find(oa, ob);
+          if (old < 0) continue;
+          PH h = ph_[static_cast<std::size_t>(old)];
+          if (swapped) h.flip();
+          fresh[k] = h;
+        }
+      }
+    }
+    ph_.swap(fresh);
+    std::vector<WH> wfresh(n_walls * n);
+    if (wh_.size() == wfresh.size())
+      for (std::size_t w = 0; w < n_walls; ++w)
+        for (std::size_t a = 0; a < n; ++a) wfresh[w * n + a] = wh_[w * n + order[a]];
+    wh_.swap(wfresh);
+  }
+
+  double elastic_energy(const EngineState& s) const override {
+    const Particles& p = s.p;
+    const NeighborList& L = s.list;
+    double e = 0.0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      for (std::uint32_t k = L.offset[i]; k < L.offset[i + 1]; ++k) {
+        const std::uint32_t j = L.j[k];
+        const double delta = p.r[i] + p.r[j] - norm(p.x[j] - p.x[i]);
+        if (delta <= 0.0) continue;
+        const PP& prm = pp_[static_cast<std::size_t>(p.material[i]) * nm_ +
+                            static_cast<std::size_t>(p.material[j])];
+        e += PairLaw::elastic_energy(prm, delta, p.r[i] * p.r[j] / (p.r[i] + p.r[j]), ph_[k]);
+      }
+      for (std::size_t w = 0; w < s.walls.size(); ++w) {
+        const WallContact wc = s.walls[w].closest(p.x[i], p.r[i]);
+        if (!(wc.delta > 0.0)) continue;
+        const WP& prm = wp_[static_cast<std::size_t>(p.material[i]) * nm_ +
+                            static_cast<std::size_t>(s.walls[w].material)];
+        e += WallLaw::elastic_energy(prm, wc.delta, p.r[i], wh_[w * p.size() + i]);
+      }
+    }
+    return e;
+  }
+
+  std::size_t active_contacts() const override {
+    std::size_t c = 0;
+    for (const PH& h : ph_) c += h.active() ? 1 : 0;
+    for (const WH& h : wh_) c += h.active() ? 1 : 0;
+    return c;
+  }
+
+  double min_contact_time(const EngineState& s, double speed) const override {
+    // Smallest radius and mass per particle material; the shortest contact is between the
+    // smallest bodies (t_c ~ m*^(2/5) R*^(-1/5) falls with size).
+    const Particles& p = s.p;
+    std::vector<double> rmin(nm_, std::numeric_limits<double>::infinity()), mmin = rmin;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const auto m = static_cast<std::size_t>(p.material[i]);
+      rmin[m] = std::min(rmin[m], p.r[i]);
+      mmin[m] = std::min(mmin[m], p.m[i]);
+    }
+    double tc = std::numeric_limits<double>::infinity();
+    for (std::size_t a = 0; a < nm_; ++a) {
+      if (!std::isfinite(rmin[a])) continue;
+      for (std::size_t b = 0; b < nm_; ++b) {
+        if (!std::isfinite(rmin[b]) || !pp_defined(a, b)) continue;
+        const double rs = rmin[a] * rmin[b] / (rmin[a] + rmin[b]);
+        const double ms = mmin[a] * mmin[b] / (mmin[a] + mmin[b]);
+        tc = std::min(tc, PairLaw::contact_time(pp_[a * nm_ + b], rs, ms, speed));
+      }
+      for (const Wall& w : s.walls) {
+        const auto wm = static_cast<std::size_t>(w.material);
+        if (wall_defined(a, wm))
+          tc = std::min(tc, WallLaw::contact_time(wp_[a * nm_ + wm], rmin[a], mmin[a], speed));
+      }
+    }
+    return tc;
+  }
+
+  void set_defined(std::vector<bool> pp_def, std::vector<bool> wall_def) {
+    pp_def_ = std::move(pp_def);
+    wall_def_ = std::move(wall_def);
+  }
+
+private:
+  bool pp_defined(std::size_t a, std::size_t b) const { return pp_def_[a * nm_ + b]; }
+  bool wall_defined(std::size_t a, std::size_t b) const { return wall_def_[a * nm_ + b]; }
+
+  std::vector<PP> pp_;
+  std::vector<WP> wp_;
+  std::size_t nm_;
+  std::vector<bool> pp_def_, wall_def_;
+  std::vector<PH> ph_;  // aligned with the neighbour list
+  std::vector<WH> wh_;  // walls x particles
+};
+
+} // namespace demcal::engine

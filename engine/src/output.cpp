@@ -1,0 +1,114 @@
+#include "demcal/engine/output.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <unordered_map>
+
+#include "demcal/util/error.hpp"
+#include "demcal/util/format.hpp"
+
+namespace demcal::engine {
+
+namespace {
+std::FILE* open_csv(const std::string& path, const char* header) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) throw InputError(path + ": cannot open for writing");
+  std::fprintf(f, "%s\n", header);
+  return f;
+}
+} // namespace
+
+Recorder::Recorder(const std::string& dir, const Scenario& sc, double dt) : dir_(dir), opt_(sc.output) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw InputError(dir + ": cannot create output directory: " + ec.message());
+  history_every_ = opt_.history_steps > 0 ? opt_.history_steps
+                   : opt_.history_interval > 0.0
+                       ? std::max<long>(1, std::lround(opt_.history_interval / dt))
+                       : std::max<long>(1, std::lround(sc.duration / dt / 100.0));
+  if (opt_.history != OutputOptions::Select::none) {
+    particles_.reset(open_csv(dir + "/particles.csv", "t,id,x,y,z,vx,vy,vz,wx,wy,wz"));
+    ids_ = opt_.history == OutputOptions::Select::all ? sc.setup.particles.id : opt_.history_ids;
+    std::sort(ids_.begin(), ids_.end());
+  }
+  if (opt_.geometry)
+    for (const Wall& w : sc.setup.walls)
+      walls_.emplace_back(open_csv(dir + "/geometry_" + w.name + ".csv", "t,fx,fy,fz,tx,ty,tz"));
+  if (opt_.energy_steps > 0)
+    energy_.reset(open_csv(dir + "/energy.csv", "t,kinetic,rotational,elastic,potential,total"));
+}
+
+Recorder::~Recorder() = default;
+
+void Recorder::observe(const Simulation& sim) {
+  const long step = sim.steps();
+  const std::string t = fmt_g(sim.time(), 12);
+  if (step % history_every_ == 0) {
+    if (particles_) {
+      const Particles& p = sim.particles();
+      std::unordered_map<std::int64_t, std::size_t> slot;
+      slot.reserve(p.size());
+      for (std::size_t i = 0; i < p.size(); ++i) slot[p.id[i]] = i;
+      for (std::int64_t id : ids_) {
+        const std::size_t i = slot.at(id);
+        const Vec3 &x = p.x[i], &v = p.v[i], &w = p.w[i];
+        std::fprintf(particles_.get(), "%s,%lld,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g\n",
+                     t.c_str(), static_cast<long long>(id), x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z);
+      }
+    }
+    for (std::size_t k = 0; k < walls_.size(); ++k) {
+      const Wall& w = sim.walls()[k];
+      std::fprintf(walls_[k].get(), "%s,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g\n", t.c_str(), w.force.x,
+                   w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z);
+    }
+  }
+  if (energy_ && step % opt_.energy_steps == 0) {
+    const Energies e = sim.energies();
+    std::fprintf(energy_.get(), "%s,%.15g,%.15g,%.15g,%.15g,%.15g\n", t.c_str(), e.kinetic,
+                 e.rotational, e.elastic, e.potential, e.total());
+  }
+}
+
+nlohmann::json summary_json(const Simulation& sim, const RunSummary& run) {
+  const TimeStepReport& ts = sim.time_step_report();
+  nlohmann::json walls = nlohmann::json::array();
+  for (const Wall& w : sim.walls())
+    walls.push_back({{"name", w.name},
+                     {"force", {w.force.x, w.force.y, w.force.z}},
+                     {"torque", {w.torque.x, w.torque.y, w.torque.z}},
+                     {"axial_torque", w.axial_torque()}});
+  return {{"status", to_string(run.status)},
+          {"reason", run.reason},
+          {"steps", run.steps},
+          {"simulated_time", run.time},
+          {"wall_time", run.wall_seconds},
+          {"energies",
+           {{"kinetic", run.energies.kinetic},
+            {"rotational", run.energies.rotational},
+            {"elastic", run.energies.elastic},
+            {"potential", run.energies.potential},
+            {"total", run.energies.total()}}},
+          {"particles", sim.particles().size()},
+          {"threads", run.threads},
+          {"neighbor_builds", run.neighbor_builds},
+          {"time_step",
+           {{"dt", ts.dt},
+            {"rayleigh_time", ts.rayleigh_time},
+            {"rayleigh_fraction", ts.rayleigh_fraction},
+            {"contact_time", ts.contact_time},
+            {"contact_fraction", ts.contact_fraction},
+            {"reference_speed", ts.reference_speed}}},
+          {"walls", walls},
+          {"demcal_version", version()},
+          {"git_revision", git_revision()}};
+}
+
+void Recorder::write_summary(const Simulation& sim, const RunSummary& run, const std::string& file) const {
+  std::ofstream out(dir_ + "/" + file);
+  if (!out) throw InputError(dir_ + "/" + file + ": cannot open for writing");
+  out << summary_json(sim, run).dump(2) << "\n";
+}
+
+} // namespace demcal::engine

@@ -1,0 +1,392 @@
+#include "demcal/engine/scenario.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <unordered_map>
+
+#include "demcal/engine/contact_laws.hpp"
+#include "demcal/util/format.hpp"
+#include "demcal/util/json_input.hpp"
+
+namespace demcal::engine {
+
+Random::Random(std::uint64_t seed) {
+  for (auto& s : state_) {  // splitmix64
+    seed += 0x9e3779b97f4a7c15ULL;
+    std::uint64_t z = seed;
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    s = z ^ (z >> 31);
+  }
+}
+
+std::uint64_t Random::next() {  // xoshiro256**
+  auto rotl = [](std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); };
+  const std::uint64_t result = rotl(state_[1] * 5, 7) * 9;
+  const std::uint64_t t = state_[1] << 17;
+  state_[2] ^= state_[0];
+  state_[3] ^= state_[1];
+  state_[1] ^= state_[2];
+  state_[0] ^= state_[3];
+  state_[2] ^= t;
+  state_[3] = rotl(state_[3], 45);
+  return result;
+}
+
+double Random::uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
+
+namespace {
+
+Vec3 v3(const std::array<double, 3>& a) { return {a[0], a[1], a[2]}; }
+
+Vec3 unit(const JsonNode& node, const std::string& key, Vec3 fallback) {
+  if (!node.has(key)) return fallback;
+  const Vec3 v = v3(node.vec3(key));
+  if (!(norm(v) > 0.0)) node.child(key).fail("must be a non-zero vector");
+  return normalized(v);
+}
+
+bool safe_name(const std::string& s) {
+  if (s.empty()) return false;
+  for (char c : s)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-')) return false;
+  return true;
+}
+
+struct Names {
+  std::unordered_map<std::string, std::int32_t> index;
+  std::int32_t get(const JsonNode& node, const std::string& key) const {
+    const std::string n = node.string(key);
+    auto it = index.find(n);
+    if (it == index.end()) node.child(key).fail("unknown material \"" + n + "\"");
+    return it->second;
+  }
+};
+
+void read_materials(const JsonNode& root, SimulationSetup& st, Names& names) {
+  for (const JsonNode& m : root.array("materials", 1)) {
+    m.allow_keys({"name", "shear_modulus", "youngs_modulus", "poisson_ratio", "density", "rigid"});
+    Material mat;
+    mat.name = m.string("name");
+    if (names.index.count(mat.name)) m.child("name").fail("duplicate material name \"" + mat.name + "\"");
+    mat.rigid = m.boolean("rigid", false);
+    mat.poisson_ratio = m.number("poisson_ratio", {-1.0, 0.5, true, true});
+    if (!mat.rigid) {
+      if (m.has("shear_modulus") == m.has("youngs_modulus"))
+        m.fail("give exactly one of \"shear_modulus\" or \"youngs_modulus\" [Pa]");
+      mat.shear_modulus = m.has("shear_modulus")
+                              ? m.number("shear_modulus", Range::positive())
+                              : m.number("youngs_modulus", Range::positive()) /
+                                    (2.0 * (1.0 + mat.poisson_ratio));
+      mat.density = m.number("density", Range::positive());
+    } else {
+      if (m.has("shear_modulus") || m.has("youngs_modulus"))
+        m.fail("a rigid material takes no modulus");
+      mat.density = m.number("density", Range::positive(), 1.0);
+    }
+    names.index[mat.name] = static_cast<std::int32_t>(st.materials.size());
+    st.materials.push_back(mat);
+  }
+}
+
+void read_interactions(const JsonNode& root, SimulationSetup& st, const Names& names) {
+  if (!root.has("interactions")) return;
+  std::vector<std::string> laws = contact_law_names();
+  for (const JsonNode& n : root.array("interactions")) {
+    n.allow_keys({"materials", "model", "restitution", "friction", "rolling_friction"});
+    const JsonNode mats = n.child("materials");
+    if (!mats.raw().is_array() || mats.size() != 2) mats.fail("expected [\"material_a\", \"material_b\"]");
+    Interaction in;
+    for (int k = 0; k < 2; ++k) {
+      const JsonNode e = mats.at(static_cast<std::size_t>(k));
+      if (!e.raw().is_string()) e.fail("expected a material name");
+      const std::string name = e.raw().get<std::string>();
+      if (name != "*" && !names.index.count(name)) e.fail("unknown material \"" + name + "\"");
+      (k == 0 ? in.material_a : in.material_b) = name;
+    }
+    for (const Interaction& other : st.interactions)
+      if ((other.material_a == in.material_a && other.material_b == in.material_b) ||
+          (other.material_a == in.material_b && other.material_b == in.material_a))
+        mats.fail("interaction defined twice");
+    in.model = n.string("model", HertzMindlin::name);
+    if (!is_contact_law(in.model)) {
+      std::string list;
+      for (const auto& l : laws) list += (list.empty() ? "" : ", ") + l;
+      n.child("model").fail("unknown contact model \"" + in.model + "\" (allowed: " + list + ")");
+    }
+    in.restitution = n.number("restitution", Range::closed(0.0, 1.0));
+    in.friction = n.number("friction", Range::non_negative(), 0.0);
+    in.rolling_friction = n.number("rolling_friction", Range::non_negative(), 0.0);
+    st.interactions.push_back(in);
+  }
+}
+
+double density_of(const SimulationSetup& st, std::int32_t m) {
+  return st.materials[static_cast<std::size_t>(m)].density;
+}
+
+void read_particles(const JsonNode& root, SimulationSetup& st, const Names& names) {
+  if (!root.has("particles")) return;
+  for (const JsonNode& p : root.array("particles")) {
+    p.allow_keys({"id", "position", "velocity", "spin", "radius", "material"});
+    const std::int64_t id = p.integer("id", 0, (1LL << 62), static_cast<long long>(st.particles.size()));
+    for (std::int64_t other : st.particles.id)
+      if (other == id) p.child("id").fail("duplicate particle id " + std::to_string(id));
+    const std::int32_t mat = names.get(p, "material");
+    if (st.materials[static_cast<std::size_t>(mat)].rigid)
+      p.child("material").fail("particles cannot be made of a rigid material");
+    const Vec3 x = v3(p.vec3("position"));
+    if (!st.domain.contains(x)) p.child("position").fail("outside the domain");
+    st.particles.add(id, x, v3(p.vec3("velocity", {0, 0, 0})), v3(p.vec3("spin", {0, 0, 0})),
+                     p.number("radius", Range::positive()), density_of(st, mat), mat);
+  }
+}
+
+/// Random sequential placement without overlap, seeded (a lattice would order the packing).
+void generate(const JsonNode& root, SimulationSetup& st, const Names& names, std::uint64_t seed) {
+  if (!root.has("generate")) return;
+  Random rng(seed);
+  std::int64_t next_id = 0;
+  for (std::int64_t id : st.particles.id) next_id = std::max(next_id, id + 1);
+  for (const JsonNode& g : root.array("generate")) {
+    g.allow_keys({"count", "material", "radius", "radius_min", "radius_max", "region", "velocity"});
+    const long long count = g.integer("count", 1, 10'000'000);
+    const std::int32_t mat = names.get(g, "material");
+    if (st.materials[static_cast<std::size_t>(mat)].rigid)
+      g.child("material").fail("particles cannot be made of a rigid material");
+    double rlo, rhi;
+    if (g.has("radius")) {
+      if (g.has("radius_min") || g.has("radius_max")) g.fail("give \"radius\" or \"radius_min\"/\"radius_max\"");
+      rlo = rhi = g.number("radius", Range::positive());
+    } else {
+      rlo = g.number("radius_min", Range::positive());
+      rhi = g.number("radius_max", {rlo, 1e300, false, false});
+    }
+    const Vec3 vel = v3(g.vec3("velocity", {0, 0, 0}));
+    const JsonNode reg = g.child("region");
+    reg.allow_keys({"type", "min", "max", "center", "radius", "z_min", "z_max"});
+    const std::string type = reg.choice("type", {"box", "cylinder"}, "box");
+    Vec3 lo, hi, c;
+    double rc = 0.0;
+    if (type == "box") {
+      lo = v3(reg.vec3("min"));
+      hi = v3(reg.vec3("max"));
+      if (!(hi.x - lo.x > 2 * rhi && hi.y - lo.y > 2 * rhi && hi.z - lo.z > 2 * rhi))
+        reg.fail("box must be larger than a particle diameter in every direction (max > min + 2 r)");
+    } else {
+      c = v3(reg.vec3("center"));
+      rc = reg.number("radius", {rhi, 1e300, true, false});
+      lo = {c.x - rc, c.y - rc, reg.number("z_min", Range::any())};
+      hi = {c.x + rc, c.y + rc, reg.number("z_max", {lo.z + 2 * rhi, 1e300, true, false})};
+    }
+    if (!st.domain.contains(lo) || !st.domain.contains(hi)) reg.fail("region must lie inside the domain");
+
+    // Uniform hash grid of cell 2 rhi over the region for the overlap test.
+    const double cell = 2.0 * rhi;
+    auto key = [&](const Vec3& x) {
+      const auto ix = static_cast<std::int64_t>(std::floor((x.x - lo.x) / cell));
+      const auto iy = static_cast<std::int64_t>(std::floor((x.y - lo.y) / cell));
+      const auto iz = static_cast<std::int64_t>(std::floor((x.z - lo.z) / cell));
+      return (ix * 1000003 + iy) * 1000033 + iz;
+    };
+    std::unordered_map<std::int64_t, std::vector<std::size_t>> bins;
+    const Particles& p = st.particles;
+    for (std::size_t i = 0; i < p.size(); ++i) bins[key(p.x[i])].push_back(i);
+    const long long max_attempts = 1000 * count + 100000;
+    long long placed = 0, attempts = 0;
+    while (placed < count && attempts < max_attempts) {
+      ++attempts;
+      const double r = rlo == rhi ? rlo : rng.uniform(rlo, rhi);
+      Vec3 x;
+      if (type == "box") {
+        x = {rng.uniform(lo.x + r, hi.x - r), rng.uniform(lo.y + r, hi.y - r),
+             rng.uniform(lo.z + r, hi.z - r)};
+      } else {
+        // Uniform in the disc: radius sqrt(u) (R - r).
+        const double rr = std::sqrt(rng.uniform()) * (rc - r);
+        const double phi = rng.uniform(0.0, 2.0 * std::numbers::pi);
+        x = {c.x + rr * std::cos(phi), c.y + rr * std::sin(phi), rng.uniform(lo.z + r, hi.z - r)};
+      }
+      bool free = true;
+      for (int dx = -1; dx <= 1 && free; ++dx)
+        for (int dy = -1; dy <= 1 && free; ++dy)
+          for (int dz = -1; dz <= 1 && free; ++dz) {
+            auto it = bins.find(key(x + Vec3{dx * cell, dy * cell, dz * cell}));
+            if (it == bins.end()) continue;
+            for (std::size_t j : it->second)
+              if (norm2(p.x[j] - x) < (r + p.r[j]) * (r + p.r[j])) {
+                free = false;
+                break;
+              }
+          }
+      if (!free) continue;
+      st.particles.add(next_id++, x, vel, {}, r, density_of(st, mat), mat);
+      bins[key(x)].push_back(p.size() - 1);
+      ++placed;
+    }
+    if (placed < count)
+      g.child("count").fail("could place only " + std::to_string(placed) + " of " +
+                            std::to_string(count) +
+                            " particles without overlap; enlarge the region or reduce the count");
+  }
+}
+
+void read_walls(const JsonNode& root, SimulationSetup& st, const Names& names) {
+  if (!root.has("walls")) return;
+  for (const JsonNode& w : root.array("walls")) {
+    w.allow_keys({"name", "type", "material", "point", "normal", "axis", "radius", "axial_min",
+                  "axial_max", "motion", "torque_point", "torque_axis"});
+    Wall wall;
+    wall.name = w.string("name");
+    if (!safe_name(wall.name)) w.child("name").fail("use letters, digits, '_' and '-' only (it names a file)");
+    for (const Wall& other : st.walls)
+      if (other.name == wall.name) w.child("name").fail("duplicate wall name \"" + wall.name + "\"");
+    wall.material = names.get(w, "material");
+    const std::string type = w.choice("type", {"plane", "disc", "cylinder"}, "plane");
+    WallGeometry& g = wall.geometry;
+    g.point = v3(w.vec3("point"));
+    if (type == "plane") {
+      g.type = WallType::plane;
+      g.normal = unit(w, "normal", {0, 0, 1});
+    } else if (type == "disc") {
+      g.type = WallType::disc;
+      g.normal = unit(w, "normal", {0, 0, 1});
+      g.radius = w.number("radius", Range::positive());
+    } else {
+      g.type = WallType::cylinder;
+      g.normal = unit(w, "axis", {0, 0, 1});
+      g.radius = w.number("radius", Range::positive());
+      g.axial_min = w.number("axial_min", Range::any(), -1e300);
+      g.axial_max = w.number("axial_max", {g.axial_min, 1e300, true, false}, 1e300);
+    }
+    if (type != "cylinder" && w.has("axis")) w.child("axis").fail("\"axis\" is for cylinders; use \"normal\"");
+    if (type == "plane" && w.has("radius")) w.child("radius").fail("a plane has no radius");
+    if (w.has("motion")) {
+      const JsonNode m = w.child("motion");
+      m.allow_keys({"velocity", "angular_velocity", "axis", "origin", "start", "end"});
+      wall.motion.velocity = v3(m.vec3("velocity", {0, 0, 0}));
+      wall.motion.angular_velocity = m.number("angular_velocity", Range::any(), 0.0);
+      wall.motion.axis = unit(m, "axis", {0, 0, 1});
+      wall.motion.origin = v3(m.vec3("origin", {g.point.x, g.point.y, g.point.z}));
+      wall.motion.start = m.number("start", Range::non_negative(), 0.0);
+      wall.motion.end = m.number("end", {wall.motion.start, 1e300, true, false}, 1e300);
+    }
+    wall.torque_point = v3(w.vec3("torque_point", {wall.motion.origin.x, wall.motion.origin.y, wall.motion.origin.z}));
+    if (!w.has("torque_point") && !w.has("motion")) wall.torque_point = g.point;
+    wall.torque_axis = unit(w, "torque_axis", wall.motion.axis);
+    st.walls.push_back(wall);
+  }
+}
+
+void read_time_step(const JsonNode& root, SimulationSetup& st) {
+  const JsonNode t = root.child("time_step");
+  if (t.raw().is_number()) {
+    st.time_step.dt = t.as_number(Range::positive());
+    return;
+  }
+  t.allow_keys({"dt", "max_rayleigh_fraction", "max_contact_fraction", "reference_speed", "force"});
+  st.time_step.dt = t.number("dt", Range::positive());
+  st.time_step.max_rayleigh_fraction = t.number("max_rayleigh_fraction", {0.0, 1.0, true, false}, 0.3);
+  st.time_step.max_contact_fraction = t.number("max_contact_fraction", {0.0, 1.0, true, false}, 0.1);
+  st.time_step.reference_speed = t.number("reference_speed", Range::positive(), 0.0);
+  st.time_step.force = t.boolean("force", false);
+}
+
+void read_output(const JsonNode& root, Scenario& sc) {
+  if (!root.has("output")) return;
+  const JsonNode o = root.child("output");
+  o.allow_keys({"history_steps", "history_interval", "history_particles", "energy_steps", "geometry"});
+  OutputOptions& out = sc.output;
+  if (o.has("history_steps") && o.has("history_interval"))
+    o.fail("give \"history_steps\" or \"history_interval\", not both");
+  out.history_steps = o.integer("history_steps", 1, 1LL << 40, 0);
+  out.history_interval = o.number("history_interval", Range::positive(), 0.0);
+  out.energy_steps = o.integer("energy_steps", 1, 1LL << 40, 0);
+  out.geometry = o.boolean("geometry", true);
+  if (o.has("history_particles")) {
+    const JsonNode h = o.child("history_particles");
+    if (h.raw().is_string()) {
+      const std::string s = o.choice("history_particles", {"all", "none"}, "all");
+      out.history = s == "all" ? OutputOptions::Select::all : OutputOptions::Select::none;
+    } else if (h.raw().is_array()) {
+      out.history = OutputOptions::Select::list;
+      for (std::size_t i = 0; i < h.size(); ++i) {
+        const JsonNode e = h.at(i);
+        if (!e.raw().is_number_integer()) e.fail("expected a particle id (integer)");
+        out.history_ids.push_back(e.raw().get<std::int64_t>());
+      }
+    } else {
+      h.fail("expected \"all\", \"none\" or an array of particle ids");
+    }
+  }
+}
+
+} // namespace
+
+Scenario parse_scenario(const nlohmann::json& j, const std::string& file) {
+  const JsonNode root(j, file);
+  root.allow_keys({"name", "description", "seed", "threads", "domain", "gravity", "materials",
+                   "interactions", "particles", "generate", "walls", "time_step", "duration",
+                   "neighbor", "failure", "output"});
+  Scenario sc;
+  SimulationSetup& st = sc.setup;
+  sc.name = root.string("name", "scenario");
+  if (root.has("description")) (void)root.string("description");
+  sc.seed = static_cast<std::uint64_t>(root.integer("seed", 0, (1LL << 62), 1));
+  st.threads = static_cast<int>(root.integer("threads", 0, 1024, 0));
+  {
+    const JsonNode d = root.child("domain");
+    d.allow_keys({"min", "max"});
+    st.domain.lo = v3(d.vec3("min"));
+    st.domain.hi = v3(d.vec3("max"));
+    if (!(st.domain.hi.x > st.domain.lo.x && st.domain.hi.y > st.domain.lo.y &&
+          st.domain.hi.z > st.domain.lo.z))
+      d.child("max").fail("must exceed \"min\" in every coordinate");
+  }
+  st.gravity = v3(root.vec3("gravity", {0.0, 0.0, -9.81}));
+  Names names;
+  read_materials(root, st, names);
+  read_interactions(root, st, names);
+  read_particles(root, st, names);
+  generate(root, st, names, sc.seed);
+  read_walls(root, st, names);
+  read_time_step(root, st);
+  sc.duration = root.number("duration", Range::positive());
+  if (root.has("neighbor")) {
+    const JsonNode n = root.child("neighbor");
+    n.allow_keys({"skin", "reorder"});
+    st.neighbor.skin = n.number("skin", Range::positive(), 0.0);
+    st.neighbor.reorder = n.boolean("reorder", true);
+  }
+  if (root.has("failure")) {
+    const JsonNode f = root.child("failure");
+    f.allow_keys({"blowup_factor", "check_interval"});
+    st.failure.blowup_factor = f.number("blowup_factor", {1.0, 1e300, false, false}, 100.0);
+    st.failure.check_interval = f.integer("check_interval", 1, 1LL << 40, 100);
+  }
+  read_output(root, sc);
+  if (sc.output.history == OutputOptions::Select::list)
+    for (std::size_t i = 0; i < sc.output.history_ids.size(); ++i) {
+      bool found = false;
+      for (std::int64_t id : st.particles.id) found = found || id == sc.output.history_ids[i];
+      if (!found)
+        root.child("output").child("history_particles").at(i).fail("no particle has this id");
+    }
+
+  // Everything the engine itself checks (interactions present for every pair in use, the time
+  // step against the Rayleigh and contact limits) is checked here too, before anything runs.
+  try {
+    const TimeStepReport r = Simulation::check_time_step(st);
+    if (!r.ok && !st.time_step.force) root.child("time_step").fail(r.problem);
+  } catch (const InputError& e) {
+    const std::string msg = e.what();
+    if (msg.rfind(file + ":", 0) == 0) throw;
+    const bool inter = msg.find("interaction") != std::string::npos;
+    throw InputError(file + ": " + (inter ? "/interactions" : "/") + ": " + msg);
+  }
+  return sc;
+}
+
+Scenario load_scenario(const std::string& file) { return parse_scenario(JsonNode::load_file(file), file); }
+
+} // namespace demcal::engine

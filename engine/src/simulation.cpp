@@ -1,0 +1,348 @@
+#include "demcal/engine/simulation.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <numeric>
+#include <omp.h>
+
+#include "demcal/util/error.hpp"
+#include "demcal/util/format.hpp"
+#include "force_kernel.hpp"
+#include "kernel_factory.hpp"
+
+namespace demcal::engine {
+
+const char* to_string(RunStatus s) {
+  switch (s) {
+  case RunStatus::completed: return "completed";
+  case RunStatus::nan: return "nan";
+  case RunStatus::blowup: return "blowup";
+  case RunStatus::lost_particles: return "lost_particles";
+  }
+  return "unknown";
+}
+
+double rayleigh_time(double radius, double density, double shear_modulus, double poisson) {
+  return std::numbers::pi * radius * std::sqrt(density / shear_modulus) /
+         (0.1631 * poisson + 0.8766);
+}
+
+struct Simulation::Impl {
+  EngineState s;
+  Domain domain;
+  TimeStepOptions ts_opt;
+  NeighborOptions nb_opt;
+  FailureOptions fail_opt;
+  CellGrid grid;
+  std::unique_ptr<ForceKernel> kernel;
+  TimeStepReport ts_report;
+  double skin = 0.0;
+  double ke_limit = 0.0;
+  int threads = 1;
+
+  void rebuild();
+  void apply_threads() const {
+    if (omp_get_max_threads() != threads) omp_set_num_threads(threads);
+  }
+};
+
+namespace {
+
+double max_speed(const Particles& p) {
+  double v2 = 0.0;
+  for (const Vec3& v : p.v) v2 = std::max(v2, norm2(v));
+  return std::sqrt(v2);
+}
+
+/// Largest surface speed any wall reaches inside the domain.
+double max_wall_speed(const std::vector<Wall>& walls, const Domain& d) {
+  double vmax = 0.0;
+  for (const Wall& w : walls) {
+    double reach = 0.0;
+    for (int c = 0; c < 8; ++c) {
+      const Vec3 corner{(c & 1) ? d.hi.x : d.lo.x, (c & 2) ? d.hi.y : d.lo.y,
+                        (c & 4) ? d.hi.z : d.lo.z};
+      reach = std::max(reach, norm(corner - w.motion.origin));
+    }
+    vmax = std::max(vmax, norm(w.motion.velocity) + std::abs(w.motion.angular_velocity) * reach);
+  }
+  return vmax;
+}
+
+void validate(const SimulationSetup& st) {
+  const auto nm = static_cast<std::int32_t>(st.materials.size());
+  for (const Material& m : st.materials) {
+    if (!m.rigid && !(m.shear_modulus > 0.0))
+      throw InputError("material \"" + m.name + "\": shear modulus must be > 0");
+    if (!(m.poisson_ratio > -1.0 && m.poisson_ratio < 0.5))
+      throw InputError("material \"" + m.name + "\": Poisson ratio must be in (-1, 0.5)");
+    if (!m.rigid && !(m.density > 0.0))
+      throw InputError("material \"" + m.name + "\": density must be > 0");
+  }
+  const Particles& p = st.particles;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!(p.r[i] > 0.0)) throw InputError("particle " + std::to_string(p.id[i]) + ": radius must be > 0");
+    if (p.material[i] < 0 || p.material[i] >= nm)
+      throw InputError("particle " + std::to_string(p.id[i]) + ": unknown material index");
+    if (st.materials[static_cast<std::size_t>(p.material[i])].rigid)
+      throw InputError("particle " + std::to_string(p.id[i]) + ": a particle cannot be rigid");
+    if (!st.domain.contains(p.x[i]))
+      throw InputError("particle " + std::to_string(p.id[i]) + " starts outside the domain");
+  }
+  for (const Wall& w : st.walls)
+    if (w.material < 0 || w.material >= nm)
+      throw InputError("wall \"" + w.name + "\": unknown material index");
+  for (const Interaction& in : st.interactions) {
+    if (!(in.restitution >= 0.0 && in.restitution <= 1.0))
+      throw InputError("interaction (" + in.material_a + ", " + in.material_b +
+                       "): restitution must be in [0, 1]");
+    if (!(in.friction >= 0.0) || !(in.rolling_friction >= 0.0))
+      throw InputError("interaction (" + in.material_a + ", " + in.material_b +
+                       "): friction and rolling friction must be >= 0");
+  }
+  if (!(st.time_step.dt > 0.0)) throw InputError("time step must be > 0");
+}
+
+KernelInputs kernel_inputs(const SimulationSetup& st) {
+  const std::size_t nm = st.materials.size();
+  std::vector<std::size_t> count(nm, 0);
+  for (std::int32_t m : st.particles.material) ++count[static_cast<std::size_t>(m)];
+  KernelInputs in{st.materials, st.interactions, std::vector<bool>(nm * nm, false),
+                  std::vector<bool>(nm * nm, false)};
+  for (std::size_t a = 0; a < nm; ++a) {
+    if (count[a] == 0) continue;
+    // A material pair is in use if two distinct particles can form it.
+    for (std::size_t b = 0; b < nm; ++b)
+      if (count[b] > (a == b ? 1u : 0u)) in.pp_used[a * nm + b] = true;
+    for (const Wall& w : st.walls) in.wall_used[a * nm + static_cast<std::size_t>(w.material)] = true;
+  }
+  return in;
+}
+
+TimeStepReport make_time_step_report(const SimulationSetup& st, const ForceKernel& kernel,
+                                const EngineState& s) {
+  TimeStepReport r;
+  r.dt = st.time_step.dt;
+  r.rayleigh_time = std::numeric_limits<double>::infinity();
+  const Particles& p = st.particles;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const Material& m = st.materials[static_cast<std::size_t>(p.material[i])];
+    r.rayleigh_time = std::min(
+        r.rayleigh_time, rayleigh_time(p.r[i], m.density, m.shear_modulus, m.poisson_ratio));
+  }
+  double v = st.time_step.reference_speed;
+  if (!(v > 0.0)) {
+    // Fastest plausible impact: two particles at the fastest initial speed head on, a particle
+    // against the fastest wall, or a free fall across the domain.
+    const double vp = max_speed(p);
+    const Vec3 span = st.domain.hi - st.domain.lo;
+    const double g = norm(st.gravity);
+    const double fall = g > 0.0 ? std::sqrt(2.0 * g * std::abs(dot(span, st.gravity * (1.0 / g)))) : 0.0;
+    v = std::max({2.0 * vp, vp + max_wall_speed(st.walls, st.domain), fall, 1e-3});
+  }
+  r.reference_speed = v;
+  r.contact_time = p.size() ? kernel.min_contact_time(s, v) : std::numeric_limits<double>::infinity();
+  r.rayleigh_fraction = r.dt / r.rayleigh_time;
+  r.contact_fraction = r.dt / r.contact_time;
+  if (r.rayleigh_fraction > st.time_step.max_rayleigh_fraction) {
+    r.ok = false;
+    r.problem = "time step " + fmt_g(r.dt, 6) + " s is " + fmt_g(r.rayleigh_fraction, 4) +
+                " of the Rayleigh time " + fmt_g(r.rayleigh_time, 6) + " s; allowed <= " +
+                fmt_g(st.time_step.max_rayleigh_fraction, 4) + " (set force to run anyway)";
+  } else if (r.contact_fraction > st.time_step.max_contact_fraction) {
+    r.ok = false;
+    r.problem = "time step " + fmt_g(r.dt, 6) + " s is " + fmt_g(r.contact_fraction, 4) +
+                " of the shortest contact time " + fmt_g(r.contact_time, 6) + " s at " +
+                fmt_g(v, 4) + " m/s; allowed <= " + fmt_g(st.time_step.max_contact_fraction, 4) +
+                " (set force to run anyway)";
+  }
+  return r;
+}
+
+} // namespace
+
+TimeStepReport Simulation::check_time_step(const SimulationSetup& setup) {
+  validate(setup);
+  auto kernel = make_force_kernel(kernel_inputs(setup));
+  EngineState s;
+  s.p = setup.particles;
+  s.walls = setup.walls;
+  return make_time_step_report(setup, *kernel, s);
+}
+
+Simulation::Simulation(SimulationSetup st) : impl_(std::make_unique<Impl>()) {
+  validate(st);
+  Impl& m = *impl_;
+  m.kernel = make_force_kernel(kernel_inputs(st));
+  m.s.p = std::move(st.particles);
+  m.s.walls = std::move(st.walls);
+  m.s.materials = st.materials;
+  m.s.gravity = st.gravity;
+  m.s.dt = st.time_step.dt;
+  {
+    SimulationSetup view;
+    view.materials = st.materials;
+    view.particles = m.s.p;
+    view.walls = m.s.walls;
+    view.domain = st.domain;
+    view.gravity = st.gravity;
+    view.time_step = st.time_step;
+    m.ts_report = make_time_step_report(view, *m.kernel, m.s);
+  }
+  if (!m.ts_report.ok && !st.time_step.force) throw InputError(m.ts_report.problem);
+  m.domain = st.domain;
+  m.ts_opt = st.time_step;
+  m.nb_opt = st.neighbor;
+  m.fail_opt = st.failure;
+  m.threads = st.threads > 0 ? st.threads : omp_get_num_procs();
+
+  const Particles& p = m.s.p;
+  double rmin = std::numeric_limits<double>::infinity(), rmax = 0.0;
+  for (double r : p.r) {
+    rmin = std::min(rmin, r);
+    rmax = std::max(rmax, r);
+  }
+  if (p.size() == 0) rmin = rmax = 1.0;
+  m.skin = st.neighbor.skin > 0.0 ? st.neighbor.skin : 0.4 * rmin;
+  m.grid = CellGrid::make(m.domain.lo, m.domain.hi, 2.0 * rmax + m.skin,
+                          std::max<std::size_t>(64, 8 * p.size()));
+
+  // Energy scale for blow-up detection: what the run could plausibly hold.
+  double mass = 0.0, ke = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    mass += p.m[i];
+    ke += 0.5 * p.m[i] * norm2(p.v[i]) + 0.5 / p.inv_i[i] * norm2(p.w[i]);
+  }
+  const double vw = max_wall_speed(m.s.walls, m.domain);
+  const double scale = ke + mass * norm(m.s.gravity) * norm(m.domain.hi - m.domain.lo) +
+                       0.5 * mass * vw * vw;
+  m.ke_limit = m.fail_opt.blowup_factor * std::max(scale, 1e-30);
+
+  m.apply_threads();
+  for (Wall& w : m.s.walls) w.place(0.0);
+  m.rebuild();
+  m.kernel->compute(m.s);
+}
+
+Simulation::~Simulation() = default;
+
+void Simulation::Impl::rebuild() {
+  NeighborList old = std::move(s.list);
+  std::vector<std::uint32_t> order;
+  if (nb_opt.reorder) {
+    order = spatial_order(s.p, grid);
+    s.p.permute(order);
+  } else {
+    order.resize(s.p.size());
+    std::iota(order.begin(), order.end(), 0u);
+  }
+  build_neighbor_list(s.p, grid, skin, s.list);
+  s.list.builds = old.builds + 1;
+  kernel->remap(old, s.list, order, s.walls.size());
+}
+
+void Simulation::step() {
+  Impl& m = *impl_;
+  m.apply_threads();
+  Particles& p = m.s.p;
+  const std::size_t n = p.size();
+  const double dt = m.s.dt, h = 0.5 * dt;
+  double max_d2 = 0.0;
+#pragma omp parallel for schedule(static) reduction(max : max_d2)
+  for (std::size_t i = 0; i < n; ++i) {
+    p.v[i] += p.f[i] * (h * p.inv_m[i]);
+    p.w[i] += p.t[i] * (h * p.inv_i[i]);
+    p.x[i] += p.v[i] * dt;
+    max_d2 = std::max(max_d2, norm2(p.x[i] - m.s.list.x0[i]));
+  }
+  m.s.time = static_cast<double>(m.s.step + 1) * dt;
+  for (Wall& w : m.s.walls) w.place(m.s.time);
+  const double half_skin = 0.5 * m.skin;
+  if (max_d2 > half_skin * half_skin) m.rebuild();
+  m.kernel->compute(m.s);
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < n; ++i) {
+    p.v[i] += p.f[i] * (h * p.inv_m[i]);
+    p.w[i] += p.t[i] * (h * p.inv_i[i]);
+  }
+  ++m.s.step;
+}
+
+RunStatus Simulation::check(std::string& reason) const {
+  const Impl& m = *impl_;
+  const Particles& p = m.s.p;
+  double ke = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!is_finite(p.x[i]) || !is_finite(p.v[i]) || !is_finite(p.w[i])) {
+      reason = "non-finite state of particle " + std::to_string(p.id[i]) + " at t = " +
+               fmt_g(m.s.time, 6) + " s";
+      return RunStatus::nan;
+    }
+    if (!m.domain.contains(p.x[i])) {
+      reason = "particle " + std::to_string(p.id[i]) + " left the domain at t = " +
+               fmt_g(m.s.time, 6) + " s (position " + fmt_g(p.x[i].x, 6) + ", " +
+               fmt_g(p.x[i].y, 6) + ", " + fmt_g(p.x[i].z, 6) + ")";
+      return RunStatus::lost_particles;
+    }
+    ke += 0.5 * p.m[i] * norm2(p.v[i]) + 0.5 / p.inv_i[i] * norm2(p.w[i]);
+  }
+  if (ke > m.ke_limit) {
+    reason = "kinetic energy " + fmt_g(ke, 6) + " J exceeds the blow-up limit " +
+             fmt_g(m.ke_limit, 6) + " J at t = " + fmt_g(m.s.time, 6) + " s";
+    return RunStatus::blowup;
+  }
+  return RunStatus::completed;
+}
+
+RunSummary Simulation::run(double duration, const std::function<bool(const Simulation&)>& observer) {
+  Impl& m = *impl_;
+  const auto t0 = std::chrono::steady_clock::now();
+  const long n = std::lround(duration / m.s.dt);
+  const long first = m.s.step;
+  RunSummary out;
+  const long interval = std::max<long>(1, m.fail_opt.check_interval);
+  for (long k = 0; k < n; ++k) {
+    step();
+    const bool last = k + 1 == n;
+    if ((m.s.step % interval) == 0 || last) {
+      out.status = check(out.reason);
+      if (out.status != RunStatus::completed) break;
+    }
+    if (observer && !observer(*this)) break;
+  }
+  out.steps = m.s.step - first;
+  out.time = m.s.time;
+  out.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  out.energies = energies();
+  out.neighbor_builds = m.s.list.builds;
+  out.threads = m.threads;
+  return out;
+}
+
+double Simulation::time() const { return impl_->s.time; }
+long Simulation::steps() const { return impl_->s.step; }
+double Simulation::dt() const { return impl_->s.dt; }
+int Simulation::threads() const { return impl_->threads; }
+const Particles& Simulation::particles() const { return impl_->s.p; }
+const std::vector<Wall>& Simulation::walls() const { return impl_->s.walls; }
+const std::vector<Material>& Simulation::materials() const { return impl_->s.materials; }
+const TimeStepReport& Simulation::time_step_report() const { return impl_->ts_report; }
+std::size_t Simulation::contact_count() const { return impl_->kernel->active_contacts(); }
+const NeighborList& Simulation::neighbor_list() const { return impl_->s.list; }
+
+Energies Simulation::energies() const {
+  const Impl& m = *impl_;
+  const Particles& p = m.s.p;
+  Energies e;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    e.kinetic += 0.5 * p.m[i] * norm2(p.v[i]);
+    e.rotational += 0.5 / p.inv_i[i] * norm2(p.w[i]);
+    e.potential -= p.m[i] * dot(m.s.gravity, p.x[i]);
+  }
+  e.elastic = m.kernel->elastic_energy(m.s);
+  return e;
+}
+
+} // namespace demcal::engine

@@ -1,0 +1,51 @@
+#pragma once
+// Engine-internal state shared by the integrator and the force kernels.
+#include <cstdint>
+#include <vector>
+
+#include "demcal/engine/simulation.hpp"
+
+namespace demcal::engine {
+
+/// Force and torques of one listed pair: f acts on i (-f on j), ti on i, tj on j.
+struct PairForce {
+  Vec3 f, ti, tj;
+};
+
+/// Particles per block of the wall-force and energy reductions. Fixed (not per thread), so the
+/// summation order, and hence the result, does not depend on the thread count.
+inline constexpr std::size_t kBlock = 512;
+
+struct WallSums {
+  Vec3 f, t;
+};
+
+struct EngineState {
+  Particles p;
+  std::vector<Wall> walls;
+  std::vector<Material> materials;
+  NeighborList list;
+  std::vector<PairForce> pair_force;
+  std::vector<WallSums> block_sums;  // blocks x walls
+  Vec3 gravity;
+  double dt = 0.0;
+  double time = 0.0;
+  long step = 0;
+};
+
+/// Type-erased interface of the templated force loop; one virtual call per step, not per contact.
+class ForceKernel {
+public:
+  virtual ~ForceKernel() = default;
+  /// Fills p.f and p.t (contacts, walls, gravity) and the walls' force and torque.
+  virtual void compute(EngineState& s) = 0;
+  /// Carries contact histories from the old list to the new one after a rebuild; order[new] = old.
+  virtual void remap(const NeighborList& old_list, const NeighborList& new_list,
+                     const std::vector<std::uint32_t>& order, std::size_t n_walls) = 0;
+  virtual double elastic_energy(const EngineState& s) const = 0;
+  virtual std::size_t active_contacts() const = 0;
+  /// Shortest contact time over the material pairs present, at the given speed [s].
+  virtual double min_contact_time(const EngineState& s, double speed) const = 0;
+};
+
+} // namespace demcal::engine
