@@ -192,10 +192,11 @@ void generate(const JsonNode& root, SimulationSetup& st, const Names& names, std
     std::unordered_map<std::int64_t, std::vector<std::size_t>> bins;
     const Particles& p = st.particles;
     for (std::size_t i = 0; i < p.size(); ++i) bins[key(p.x[i])].push_back(i);
-    const long long max_attempts = 1000 * count + 100000;
-    long long placed = 0, attempts = 0;
-    while (placed < count && attempts < max_attempts) {
-      ++attempts;
+    // Give up once 20000 consecutive attempts fail: the region is as full as random sequential
+    // addition can make it (about 38 % solid fraction for monodisperse spheres).
+    long long placed = 0, failures = 0;
+    while (placed < count && failures < 20000) {
+      ++failures;
       const double r = rlo == rhi ? rlo : rng.uniform(rlo, rhi);
       Vec3 x;
       if (type == "box") {
@@ -223,6 +224,7 @@ void generate(const JsonNode& root, SimulationSetup& st, const Names& names, std
       st.particles.add(next_id++, x, vel, {}, r, density_of(st, mat), mat);
       bins[key(x)].push_back(p.size() - 1);
       ++placed;
+      failures = 0;
     }
     if (placed < count)
       g.child("count").fail("could place only " + std::to_string(placed) + " of " +
