@@ -15,13 +15,15 @@ using namespace demcal::engine;
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: %s SCENARIO.json [settle_s] [timed_steps] [threads...]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s SCENARIO.json [settle_s] [timed_steps] [threads...]\n",
+                 argv[0]);
     return 2;
   }
   const double settle = argc > 2 ? std::atof(argv[2]) : 0.3;
   const long timed = argc > 3 ? std::atol(argv[3]) : 5000;
   std::vector<int> threads;
-  for (int i = 4; i < argc; ++i) threads.push_back(std::atoi(argv[i]));
+  for (int i = 4; i < argc; ++i)
+    threads.push_back(std::atoi(argv[i]));
   if (threads.empty()) threads = {1, 2};
 
   Scenario sc = load_scenario(argv[1]);
@@ -29,7 +31,8 @@ int main(int argc, char** argv) {
   Simulation sim(sc.setup);
   const auto t0 = std::chrono::steady_clock::now();
   RunSummary s = sim.run(settle);
-  const double settle_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double settle_wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::printf("settle: %s, %ld steps, %.1f s wall, KE %.3e J, contacts %zu, %zu particles\n",
               to_string(s.status), s.steps, settle_wall, s.energies.kinetic, sim.contact_count(),
               sim.particles().size());
@@ -41,13 +44,14 @@ int main(int argc, char** argv) {
     st.particles = settled;
     st.threads = t;
     Simulation timed_sim(st);
-    timed_sim.run(50 * timed_sim.dt());  // warm caches, first rebuilds
+    timed_sim.run(50 * timed_sim.dt()); // warm caches, first rebuilds
     const auto a = std::chrono::steady_clock::now();
     RunSummary r = timed_sim.run(static_cast<double>(timed) * timed_sim.dt());
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
     const double rate = static_cast<double>(settled.size()) * static_cast<double>(r.steps) / wall;
-    std::printf("demcal threads=%d steps=%ld wall=%.3f s particle-steps/s=%.3e rebuilds=%ld KE=%.3e\n", t,
-                r.steps, wall, rate, r.neighbor_builds, r.energies.kinetic);
+    std::printf(
+        "demcal threads=%d steps=%ld wall=%.3f s particle-steps/s=%.3e rebuilds=%ld KE=%.3e\n", t,
+        r.steps, wall, rate, r.neighbor_builds, r.energies.kinetic);
   }
   return 0;
 }

@@ -10,7 +10,8 @@
 namespace demcal::cli {
 
 Args::Args(int argc, char** argv, int first) {
-  for (int i = first; i < argc; ++i) tok_.emplace_back(argv[i]);
+  for (int i = first; i < argc; ++i)
+    tok_.emplace_back(argv[i]);
   used_.assign(tok_.size(), false);
 }
 

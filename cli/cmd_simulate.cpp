@@ -26,9 +26,10 @@ int cmd_simulate(Args& args) {
     return true;
   });
   rec.write_summary(sim, run, "summary.json");
-  std::printf("scenario %s: %s after %ld steps, %s s simulated, %s s wall, %zu particles, %d threads\n",
-              sc.name.c_str(), engine::to_string(run.status), run.steps, fmt_g(run.time, 6).c_str(),
-              fmt_g(run.wall_seconds, 4).c_str(), sim.particles().size(), run.threads);
+  std::printf(
+      "scenario %s: %s after %ld steps, %s s simulated, %s s wall, %zu particles, %d threads\n",
+      sc.name.c_str(), engine::to_string(run.status), run.steps, fmt_g(run.time, 6).c_str(),
+      fmt_g(run.wall_seconds, 4).c_str(), sim.particles().size(), run.threads);
   if (run.status != engine::RunStatus::completed) {
     std::fprintf(stderr, "demcal simulate: run failed: %s\n", run.reason.c_str());
     return 1;

@@ -12,7 +12,8 @@ namespace {
 
 void usage(std::FILE* to) {
   std::fprintf(to, "usage: demcal <command> [options]\n\ncommands:\n");
-  for (const auto& c : demcal::cli::commands()) std::fprintf(to, "  %-10s %s\n", c.name, c.summary);
+  for (const auto& c : demcal::cli::commands())
+    std::fprintf(to, "  %-10s %s\n", c.name, c.summary);
   std::fprintf(to, "\n  --version  print the version and git revision\n");
 }
 

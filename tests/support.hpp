@@ -23,7 +23,9 @@ struct Trajectories {
   const std::vector<Sample>& of(std::int64_t id) const { return by_id.at(id); }
 };
 
-inline std::string source_path(const std::string& rel) { return std::string(DEMCAL_SOURCE_DIR) + "/" + rel; }
+inline std::string source_path(const std::string& rel) {
+  return std::string(DEMCAL_SOURCE_DIR) + "/" + rel;
+}
 
 inline Trajectories run_recorded(engine::SimulationSetup setup, double duration, long every = 1) {
   engine::Simulation sim(std::move(setup));
@@ -31,7 +33,8 @@ inline Trajectories run_recorded(engine::SimulationSetup setup, double duration,
   auto record = [&](const engine::Simulation& s) {
     if (s.steps() % every != 0) return true;
     const engine::Particles& p = s.particles();
-    for (std::size_t i = 0; i < p.size(); ++i) out.by_id[p.id[i]].push_back({s.time(), p.x[i], p.v[i], p.w[i]});
+    for (std::size_t i = 0; i < p.size(); ++i)
+      out.by_id[p.id[i]].push_back({s.time(), p.x[i], p.v[i], p.w[i]});
     return true;
   };
   record(sim);
@@ -45,6 +48,8 @@ inline Trajectories run_file(const std::string& rel, long every = 1) {
   return run_recorded(sc.setup, sc.duration, every);
 }
 
-inline engine::Scenario parse(const nlohmann::json& j) { return engine::parse_scenario(j, "inline.json"); }
+inline engine::Scenario parse(const nlohmann::json& j) {
+  return engine::parse_scenario(j, "inline.json");
+}
 
 } // namespace demcal::testing

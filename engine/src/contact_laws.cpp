@@ -56,9 +56,9 @@ std::unique_ptr<ForceKernel> with_wall_law(const std::string& wall_law, LawList<
                                            const KernelInputs& in) {
   std::unique_ptr<ForceKernel> out;
   auto build = [&]<class WL>() {
-    auto k = std::make_unique<ForceKernelT<PP, WL>>(table<PP>(in.materials, in.interactions, in.pp_used),
-                                                    table<WL>(in.materials, in.interactions, in.wall_used),
-                                                    in.materials.size());
+    auto k = std::make_unique<ForceKernelT<PP, WL>>(
+        table<PP>(in.materials, in.interactions, in.pp_used),
+        table<WL>(in.materials, in.interactions, in.wall_used), in.materials.size());
     k->set_defined(in.pp_used, in.wall_used);
     out = std::move(k);
   };
@@ -76,7 +76,9 @@ std::unique_ptr<ForceKernel> with_pair_law(const std::string& pair_law, const st
 
 } // namespace
 
-std::vector<std::string> contact_law_names() { return names(RegisteredLaws{}); }
+std::vector<std::string> contact_law_names() {
+  return names(RegisteredLaws{});
+}
 
 bool is_contact_law(const std::string& name) {
   for (const std::string& n : contact_law_names())
@@ -98,8 +100,9 @@ std::unique_ptr<ForceKernel> make_force_kernel(const KernelInputs& in) {
           throw InputError(std::string("no interaction defined for the ") + what + " pair (" +
                            in.materials[a].name + ", " + in.materials[b].name + ")");
         if (!chosen.empty() && chosen != it->model)
-          throw InputError(std::string("all ") + what + " interactions must use one contact model; found \"" +
-                           chosen + "\" and \"" + it->model + "\"");
+          throw InputError(std::string("all ") + what +
+                           " interactions must use one contact model; found \"" + chosen +
+                           "\" and \"" + it->model + "\"");
         chosen = it->model;
       }
   };
@@ -108,7 +111,9 @@ std::unique_ptr<ForceKernel> make_force_kernel(const KernelInputs& in) {
   if (pair_law.empty()) pair_law = HertzMindlin::name;
   if (wall_law.empty()) wall_law = HertzMindlin::name;
   auto k = with_pair_law(pair_law, wall_law, RegisteredLaws{}, in);
-  if (!k) throw InputError("unknown contact model \"" + (is_contact_law(pair_law) ? wall_law : pair_law) + "\"");
+  if (!k)
+    throw InputError("unknown contact model \"" + (is_contact_law(pair_law) ? wall_law : pair_law) +
+                     "\"");
   return k;
 }
 

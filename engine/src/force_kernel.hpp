@@ -95,8 +95,8 @@ public:
           const double rc = p.r[i] - 0.5 * wc.delta;
           const Vec3 vrel = p.v[i] + cross(p.w[i] * rc, wc.n) - wall.surface_velocity(wc.point);
           const ContactKinematics c{wc.delta, wc.n, vrel, p.r[i], p.m[i], dt};
-          const WP& prm =
-              wp_[static_cast<std::size_t>(p.material[i]) * nm_ + static_cast<std::size_t>(wall.material)];
+          const WP& prm = wp_[static_cast<std::size_t>(p.material[i]) * nm_ +
+                              static_cast<std::size_t>(wall.material)];
           const ContactForce cf = WallLaw::eval(prm, c, h);
           const Vec3 mr = rolling_torque(prm.mu_r, cf.fn, p.r[i], p.w[i] - wall.angular_velocity(),
                                          1.0 / p.inv_i[i], dt);
@@ -144,7 +144,8 @@ public:
     std::vector<WH> wfresh(n_walls * n);
     if (wh_.size() == wfresh.size())
       for (std::size_t w = 0; w < n_walls; ++w)
-        for (std::size_t a = 0; a < n; ++a) wfresh[w * n + a] = wh_[w * n + order[a]];
+        for (std::size_t a = 0; a < n; ++a)
+          wfresh[w * n + a] = wh_[w * n + order[a]];
     wh_.swap(wfresh);
   }
 
@@ -174,8 +175,10 @@ public:
 
   std::size_t active_contacts() const override {
     std::size_t c = 0;
-    for (const PH& h : ph_) c += h.active() ? 1 : 0;
-    for (const WH& h : wh_) c += h.active() ? 1 : 0;
+    for (const PH& h : ph_)
+      c += h.active() ? 1 : 0;
+    for (const WH& h : wh_)
+      c += h.active() ? 1 : 0;
     return c;
   }
 
@@ -213,15 +216,19 @@ public:
   }
 
 private:
-  bool pp_defined(std::size_t a, std::size_t b) const { return pp_def_[a * nm_ + b]; }
-  bool wall_defined(std::size_t a, std::size_t b) const { return wall_def_[a * nm_ + b]; }
+  bool pp_defined(std::size_t a, std::size_t b) const {
+    return pp_def_[a * nm_ + b];
+  }
+  bool wall_defined(std::size_t a, std::size_t b) const {
+    return wall_def_[a * nm_ + b];
+  }
 
   std::vector<PP> pp_;
   std::vector<WP> wp_;
   std::size_t nm_;
   std::vector<bool> pp_def_, wall_def_;
-  std::vector<PH> ph_;  // aligned with the neighbour list
-  std::vector<WH> wh_;  // walls x particles
+  std::vector<PH> ph_; // aligned with the neighbour list
+  std::vector<WH> wh_; // walls x particles
 };
 
 } // namespace demcal::engine

@@ -9,8 +9,8 @@ namespace demcal::engine {
 struct KernelInputs {
   const std::vector<Material>& materials;
   const std::vector<Interaction>& interactions;
-  std::vector<bool> pp_used;    // materials x materials: pair occurs between particles
-  std::vector<bool> wall_used;  // particle material x wall material
+  std::vector<bool> pp_used;   // materials x materials: pair occurs between particles
+  std::vector<bool> wall_used; // particle material x wall material
 };
 
 /// Instantiates the contact loop for the laws the interactions name (InputError if unknown or

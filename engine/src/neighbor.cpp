@@ -28,7 +28,7 @@ CellGrid CellGrid::make(const Vec3& lo, const Vec3& hi, double min_cell, std::si
 
 std::uint32_t CellGrid::index(const Vec3& x) const {
   auto clampi = [](double v, int n) {
-    if (!(v > 0.0)) return 0;  // also catches NaN
+    if (!(v > 0.0)) return 0; // also catches NaN
     const int i = static_cast<int>(v);
     return i >= n ? n - 1 : i;
   };
@@ -52,8 +52,10 @@ std::vector<std::uint32_t> spatial_order(const Particles& p, const CellGrid& gri
     cell[i] = grid.index(p.x[i]);
     ++start[cell[i] + 1];
   }
-  for (std::size_t c = 0; c < grid.cells(); ++c) start[c + 1] += start[c];
-  for (std::size_t i = 0; i < n; ++i) order[start[cell[i]]++] = static_cast<std::uint32_t>(i);
+  for (std::size_t c = 0; c < grid.cells(); ++c)
+    start[c + 1] += start[c];
+  for (std::size_t i = 0; i < n; ++i)
+    order[start[cell[i]]++] = static_cast<std::uint32_t>(i);
   return order;
 }
 
@@ -66,10 +68,12 @@ void build_neighbor_list(const Particles& p, const CellGrid& grid, double skin, 
     cell[i] = grid.index(p.x[i]);
     ++start[cell[i] + 1];
   }
-  for (std::size_t c = 0; c < nc; ++c) start[c + 1] += start[c];
+  for (std::size_t c = 0; c < nc; ++c)
+    start[c + 1] += start[c];
   {
     std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
-    for (std::size_t i = 0; i < n; ++i) items[fill[cell[i]]++] = static_cast<std::uint32_t>(i);
+    for (std::size_t i = 0; i < n; ++i)
+      items[fill[cell[i]]++] = static_cast<std::uint32_t>(i);
   }
 
   out.offset.assign(n + 1, 0);
@@ -120,15 +124,18 @@ void build_neighbor_list(const Particles& p, const CellGrid& grid, double skin, 
       mine.insert(mine.end(), row.begin(), row.end());
     }
   }
-  for (std::size_t i = 0; i < n; ++i) out.offset[i + 1] += out.offset[i];
+  for (std::size_t i = 0; i < n; ++i)
+    out.offset[i + 1] += out.offset[i];
   out.j.resize(out.offset[n]);
   for (std::size_t t = 0; t < chunk.size(); ++t)
     std::copy(chunk[t].begin(), chunk[t].end(), out.j.begin() + out.offset[row_begin[t]]);
 
   // Transposed index, pairs in ascending k for each j (fixed gather order).
   out.t_offset.assign(n + 1, 0);
-  for (std::uint32_t jj : out.j) ++out.t_offset[jj + 1];
-  for (std::size_t i = 0; i < n; ++i) out.t_offset[i + 1] += out.t_offset[i];
+  for (std::uint32_t jj : out.j)
+    ++out.t_offset[jj + 1];
+  for (std::size_t i = 0; i < n; ++i)
+    out.t_offset[i + 1] += out.t_offset[i];
   out.t_pair.resize(out.j.size());
   {
     std::vector<std::uint32_t> fill(out.t_offset.begin(), out.t_offset.end() - 1);

@@ -20,7 +20,8 @@ std::FILE* open_csv(const std::string& path, const char* header) {
 }
 } // namespace
 
-Recorder::Recorder(const std::string& dir, const Scenario& sc, double dt) : dir_(dir), opt_(sc.output) {
+Recorder::Recorder(const std::string& dir, const Scenario& sc, double dt)
+    : dir_(dir), opt_(sc.output) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) throw InputError(dir + ": cannot create output directory: " + ec.message());
@@ -50,18 +51,20 @@ void Recorder::observe(const Simulation& sim) {
       const Particles& p = sim.particles();
       std::unordered_map<std::int64_t, std::size_t> slot;
       slot.reserve(p.size());
-      for (std::size_t i = 0; i < p.size(); ++i) slot[p.id[i]] = i;
+      for (std::size_t i = 0; i < p.size(); ++i)
+        slot[p.id[i]] = i;
       for (std::int64_t id : ids_) {
         const std::size_t i = slot.at(id);
         const Vec3 &x = p.x[i], &v = p.v[i], &w = p.w[i];
-        std::fprintf(particles_.get(), "%s,%lld,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g\n",
-                     t.c_str(), static_cast<long long>(id), x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z);
+        std::fprintf(particles_.get(),
+                     "%s,%lld,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g\n", t.c_str(),
+                     static_cast<long long>(id), x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z);
       }
     }
     for (std::size_t k = 0; k < walls_.size(); ++k) {
       const Wall& w = sim.walls()[k];
-      std::fprintf(walls_[k].get(), "%s,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g\n", t.c_str(), w.force.x,
-                   w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z);
+      std::fprintf(walls_[k].get(), "%s,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g\n", t.c_str(),
+                   w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z);
     }
   }
   if (energy_ && step % opt_.energy_steps == 0) {
@@ -105,7 +108,8 @@ nlohmann::json summary_json(const Simulation& sim, const RunSummary& run) {
           {"git_revision", git_revision()}};
 }
 
-void Recorder::write_summary(const Simulation& sim, const RunSummary& run, const std::string& file) const {
+void Recorder::write_summary(const Simulation& sim, const RunSummary& run,
+                             const std::string& file) const {
   std::ofstream out(dir_ + "/" + file);
   if (!out) throw InputError(dir_ + "/" + file + ": cannot open for writing");
   out << summary_json(sim, run).dump(2) << "\n";

@@ -23,7 +23,8 @@ void Particles::add(std::int64_t pid, const Vec3& pos, const Vec3& vel, const Ve
 namespace {
 template <class T> void apply(std::vector<T>& a, const std::vector<std::uint32_t>& order) {
   std::vector<T> out(a.size());
-  for (std::size_t s = 0; s < order.size(); ++s) out[s] = a[order[s]];
+  for (std::size_t s = 0; s < order.size(); ++s)
+    out[s] = a[order[s]];
   a.swap(out);
 }
 } // namespace

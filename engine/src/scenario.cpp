@@ -11,7 +11,7 @@
 namespace demcal::engine {
 
 Random::Random(std::uint64_t seed) {
-  for (auto& s : state_) {  // splitmix64
+  for (auto& s : state_) { // splitmix64
     seed += 0x9e3779b97f4a7c15ULL;
     std::uint64_t z = seed;
     z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
@@ -20,7 +20,7 @@ Random::Random(std::uint64_t seed) {
   }
 }
 
-std::uint64_t Random::next() {  // xoshiro256**
+std::uint64_t Random::next() { // xoshiro256**
   auto rotl = [](std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); };
   const std::uint64_t result = rotl(state_[1] * 5, 7) * 9;
   const std::uint64_t t = state_[1] << 17;
@@ -33,11 +33,15 @@ std::uint64_t Random::next() {  // xoshiro256**
   return result;
 }
 
-double Random::uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
+double Random::uniform() {
+  return static_cast<double>(next() >> 11) * 0x1.0p-53;
+}
 
 namespace {
 
-Vec3 v3(const std::array<double, 3>& a) { return {a[0], a[1], a[2]}; }
+Vec3 v3(const std::array<double, 3>& a) {
+  return {a[0], a[1], a[2]};
+}
 
 Vec3 unit(const JsonNode& node, const std::string& key, Vec3 fallback) {
   if (!node.has(key)) return fallback;
@@ -68,16 +72,16 @@ void read_materials(const JsonNode& root, SimulationSetup& st, Names& names) {
     m.allow_keys({"name", "shear_modulus", "youngs_modulus", "poisson_ratio", "density", "rigid"});
     Material mat;
     mat.name = m.string("name");
-    if (names.index.count(mat.name)) m.child("name").fail("duplicate material name \"" + mat.name + "\"");
+    if (names.index.count(mat.name))
+      m.child("name").fail("duplicate material name \"" + mat.name + "\"");
     mat.rigid = m.boolean("rigid", false);
     mat.poisson_ratio = m.number("poisson_ratio", {-1.0, 0.5, true, true});
     if (!mat.rigid) {
       if (m.has("shear_modulus") == m.has("youngs_modulus"))
         m.fail("give exactly one of \"shear_modulus\" or \"youngs_modulus\" [Pa]");
-      mat.shear_modulus = m.has("shear_modulus")
-                              ? m.number("shear_modulus", Range::positive())
-                              : m.number("youngs_modulus", Range::positive()) /
-                                    (2.0 * (1.0 + mat.poisson_ratio));
+      mat.shear_modulus = m.has("shear_modulus") ? m.number("shear_modulus", Range::positive())
+                                                 : m.number("youngs_modulus", Range::positive()) /
+                                                       (2.0 * (1.0 + mat.poisson_ratio));
       mat.density = m.number("density", Range::positive());
     } else {
       if (m.has("shear_modulus") || m.has("youngs_modulus"))
@@ -95,7 +99,8 @@ void read_interactions(const JsonNode& root, SimulationSetup& st, const Names& n
   for (const JsonNode& n : root.array("interactions")) {
     n.allow_keys({"materials", "model", "restitution", "friction", "rolling_friction"});
     const JsonNode mats = n.child("materials");
-    if (!mats.raw().is_array() || mats.size() != 2) mats.fail("expected [\"material_a\", \"material_b\"]");
+    if (!mats.raw().is_array() || mats.size() != 2)
+      mats.fail("expected [\"material_a\", \"material_b\"]");
     Interaction in;
     for (int k = 0; k < 2; ++k) {
       const JsonNode e = mats.at(static_cast<std::size_t>(k));
@@ -111,7 +116,8 @@ void read_interactions(const JsonNode& root, SimulationSetup& st, const Names& n
     in.model = n.string("model", HertzMindlin::name);
     if (!is_contact_law(in.model)) {
       std::string list;
-      for (const auto& l : laws) list += (list.empty() ? "" : ", ") + l;
+      for (const auto& l : laws)
+        list += (list.empty() ? "" : ", ") + l;
       n.child("model").fail("unknown contact model \"" + in.model + "\" (allowed: " + list + ")");
     }
     in.restitution = n.number("restitution", Range::closed(0.0, 1.0));
@@ -129,7 +135,8 @@ void read_particles(const JsonNode& root, SimulationSetup& st, const Names& name
   if (!root.has("particles")) return;
   for (const JsonNode& p : root.array("particles")) {
     p.allow_keys({"id", "position", "velocity", "spin", "radius", "material"});
-    const std::int64_t id = p.integer("id", 0, (1LL << 62), static_cast<long long>(st.particles.size()));
+    const std::int64_t id =
+        p.integer("id", 0, (1LL << 62), static_cast<long long>(st.particles.size()));
     for (std::int64_t other : st.particles.id)
       if (other == id) p.child("id").fail("duplicate particle id " + std::to_string(id));
     const std::int32_t mat = names.get(p, "material");
@@ -147,7 +154,8 @@ void generate(const JsonNode& root, SimulationSetup& st, const Names& names, std
   if (!root.has("generate")) return;
   Random rng(seed);
   std::int64_t next_id = 0;
-  for (std::int64_t id : st.particles.id) next_id = std::max(next_id, id + 1);
+  for (std::int64_t id : st.particles.id)
+    next_id = std::max(next_id, id + 1);
   for (const JsonNode& g : root.array("generate")) {
     g.allow_keys({"count", "material", "radius", "radius_min", "radius_max", "region", "velocity"});
     const long long count = g.integer("count", 1, 10'000'000);
@@ -156,7 +164,8 @@ void generate(const JsonNode& root, SimulationSetup& st, const Names& names, std
       g.child("material").fail("particles cannot be made of a rigid material");
     double rlo, rhi;
     if (g.has("radius")) {
-      if (g.has("radius_min") || g.has("radius_max")) g.fail("give \"radius\" or \"radius_min\"/\"radius_max\"");
+      if (g.has("radius_min") || g.has("radius_max"))
+        g.fail("give \"radius\" or \"radius_min\"/\"radius_max\"");
       rlo = rhi = g.number("radius", Range::positive());
     } else {
       rlo = g.number("radius_min", Range::positive());
@@ -172,14 +181,16 @@ void generate(const JsonNode& root, SimulationSetup& st, const Names& names, std
       lo = v3(reg.vec3("min"));
       hi = v3(reg.vec3("max"));
       if (!(hi.x - lo.x > 2 * rhi && hi.y - lo.y > 2 * rhi && hi.z - lo.z > 2 * rhi))
-        reg.fail("box must be larger than a particle diameter in every direction (max > min + 2 r)");
+        reg.fail(
+            "box must be larger than a particle diameter in every direction (max > min + 2 r)");
     } else {
       c = v3(reg.vec3("center"));
       rc = reg.number("radius", {rhi, 1e300, true, false});
       lo = {c.x - rc, c.y - rc, reg.number("z_min", Range::any())};
       hi = {c.x + rc, c.y + rc, reg.number("z_max", {lo.z + 2 * rhi, 1e300, true, false})};
     }
-    if (!st.domain.contains(lo) || !st.domain.contains(hi)) reg.fail("region must lie inside the domain");
+    if (!st.domain.contains(lo) || !st.domain.contains(hi))
+      reg.fail("region must lie inside the domain");
 
     // Uniform hash grid of cell 2 rhi over the region for the overlap test.
     const double cell = 2.0 * rhi;
@@ -191,7 +202,8 @@ void generate(const JsonNode& root, SimulationSetup& st, const Names& names, std
     };
     std::unordered_map<std::int64_t, std::vector<std::size_t>> bins;
     const Particles& p = st.particles;
-    for (std::size_t i = 0; i < p.size(); ++i) bins[key(p.x[i])].push_back(i);
+    for (std::size_t i = 0; i < p.size(); ++i)
+      bins[key(p.x[i])].push_back(i);
     // Give up once 20000 consecutive attempts fail: the region is as full as random sequential
     // addition can make it (about 38 % solid fraction for monodisperse spheres).
     long long placed = 0, failures = 0;
@@ -240,9 +252,11 @@ void read_walls(const JsonNode& root, SimulationSetup& st, const Names& names) {
                   "axial_max", "motion", "torque_point", "torque_axis"});
     Wall wall;
     wall.name = w.string("name");
-    if (!safe_name(wall.name)) w.child("name").fail("use letters, digits, '_' and '-' only (it names a file)");
+    if (!safe_name(wall.name))
+      w.child("name").fail("use letters, digits, '_' and '-' only (it names a file)");
     for (const Wall& other : st.walls)
-      if (other.name == wall.name) w.child("name").fail("duplicate wall name \"" + wall.name + "\"");
+      if (other.name == wall.name)
+        w.child("name").fail("duplicate wall name \"" + wall.name + "\"");
     wall.material = names.get(w, "material");
     const std::string type = w.choice("type", {"plane", "disc", "cylinder"}, "plane");
     WallGeometry& g = wall.geometry;
@@ -261,7 +275,8 @@ void read_walls(const JsonNode& root, SimulationSetup& st, const Names& names) {
       g.axial_min = w.number("axial_min", Range::any(), -1e300);
       g.axial_max = w.number("axial_max", {g.axial_min, 1e300, true, false}, 1e300);
     }
-    if (type != "cylinder" && w.has("axis")) w.child("axis").fail("\"axis\" is for cylinders; use \"normal\"");
+    if (type != "cylinder" && w.has("axis"))
+      w.child("axis").fail("\"axis\" is for cylinders; use \"normal\"");
     if (type == "plane" && w.has("radius")) w.child("radius").fail("a plane has no radius");
     if (w.has("motion")) {
       const JsonNode m = w.child("motion");
@@ -273,7 +288,8 @@ void read_walls(const JsonNode& root, SimulationSetup& st, const Names& names) {
       wall.motion.start = m.number("start", Range::non_negative(), 0.0);
       wall.motion.end = m.number("end", {wall.motion.start, 1e300, true, false}, 1e300);
     }
-    wall.torque_point = v3(w.vec3("torque_point", {wall.motion.origin.x, wall.motion.origin.y, wall.motion.origin.z}));
+    wall.torque_point = v3(
+        w.vec3("torque_point", {wall.motion.origin.x, wall.motion.origin.y, wall.motion.origin.z}));
     if (!w.has("torque_point") && !w.has("motion")) wall.torque_point = g.point;
     wall.torque_axis = unit(w, "torque_axis", wall.motion.axis);
     st.walls.push_back(wall);
@@ -288,8 +304,10 @@ void read_time_step(const JsonNode& root, SimulationSetup& st) {
   }
   t.allow_keys({"dt", "max_rayleigh_fraction", "max_contact_fraction", "reference_speed", "force"});
   st.time_step.dt = t.number("dt", Range::positive());
-  st.time_step.max_rayleigh_fraction = t.number("max_rayleigh_fraction", {0.0, 1.0, true, false}, 0.3);
-  st.time_step.max_contact_fraction = t.number("max_contact_fraction", {0.0, 1.0, true, false}, 0.1);
+  st.time_step.max_rayleigh_fraction =
+      t.number("max_rayleigh_fraction", {0.0, 1.0, true, false}, 0.3);
+  st.time_step.max_contact_fraction =
+      t.number("max_contact_fraction", {0.0, 1.0, true, false}, 0.1);
   st.time_step.reference_speed = t.number("reference_speed", Range::positive(), 0.0);
   st.time_step.force = t.boolean("force", false);
 }
@@ -297,7 +315,8 @@ void read_time_step(const JsonNode& root, SimulationSetup& st) {
 void read_output(const JsonNode& root, Scenario& sc) {
   if (!root.has("output")) return;
   const JsonNode o = root.child("output");
-  o.allow_keys({"history_steps", "history_interval", "history_particles", "energy_steps", "geometry"});
+  o.allow_keys(
+      {"history_steps", "history_interval", "history_particles", "energy_steps", "geometry"});
   OutputOptions& out = sc.output;
   if (o.has("history_steps") && o.has("history_interval"))
     o.fail("give \"history_steps\" or \"history_interval\", not both");
@@ -370,7 +389,8 @@ Scenario parse_scenario(const nlohmann::json& j, const std::string& file) {
   if (sc.output.history == OutputOptions::Select::list)
     for (std::size_t i = 0; i < sc.output.history_ids.size(); ++i) {
       bool found = false;
-      for (std::int64_t id : st.particles.id) found = found || id == sc.output.history_ids[i];
+      for (std::int64_t id : st.particles.id)
+        found = found || id == sc.output.history_ids[i];
       if (!found)
         root.child("output").child("history_particles").at(i).fail("no particle has this id");
     }
@@ -389,6 +409,8 @@ Scenario parse_scenario(const nlohmann::json& j, const std::string& file) {
   return sc;
 }
 
-Scenario load_scenario(const std::string& file) { return parse_scenario(JsonNode::load_file(file), file); }
+Scenario load_scenario(const std::string& file) {
+  return parse_scenario(JsonNode::load_file(file), file);
+}
 
 } // namespace demcal::engine

@@ -16,10 +16,14 @@ namespace demcal::engine {
 
 const char* to_string(RunStatus s) {
   switch (s) {
-  case RunStatus::completed: return "completed";
-  case RunStatus::nan: return "nan";
-  case RunStatus::blowup: return "blowup";
-  case RunStatus::lost_particles: return "lost_particles";
+  case RunStatus::completed:
+    return "completed";
+  case RunStatus::nan:
+    return "nan";
+  case RunStatus::blowup:
+    return "blowup";
+  case RunStatus::lost_particles:
+    return "lost_particles";
   }
   return "unknown";
 }
@@ -52,7 +56,8 @@ namespace {
 
 double max_speed(const Particles& p) {
   double v2 = 0.0;
-  for (const Vec3& v : p.v) v2 = std::max(v2, norm2(v));
+  for (const Vec3& v : p.v)
+    v2 = std::max(v2, norm2(v));
   return std::sqrt(v2);
 }
 
@@ -83,7 +88,8 @@ void validate(const SimulationSetup& st) {
   }
   const Particles& p = st.particles;
   for (std::size_t i = 0; i < p.size(); ++i) {
-    if (!(p.r[i] > 0.0)) throw InputError("particle " + std::to_string(p.id[i]) + ": radius must be > 0");
+    if (!(p.r[i] > 0.0))
+      throw InputError("particle " + std::to_string(p.id[i]) + ": radius must be > 0");
     if (p.material[i] < 0 || p.material[i] >= nm)
       throw InputError("particle " + std::to_string(p.id[i]) + ": unknown material index");
     if (st.materials[static_cast<std::size_t>(p.material[i])].rigid)
@@ -108,7 +114,8 @@ void validate(const SimulationSetup& st) {
 KernelInputs kernel_inputs(const SimulationSetup& st) {
   const std::size_t nm = st.materials.size();
   std::vector<std::size_t> count(nm, 0);
-  for (std::int32_t m : st.particles.material) ++count[static_cast<std::size_t>(m)];
+  for (std::int32_t m : st.particles.material)
+    ++count[static_cast<std::size_t>(m)];
   KernelInputs in{st.materials, st.interactions, std::vector<bool>(nm * nm, false),
                   std::vector<bool>(nm * nm, false)};
   for (std::size_t a = 0; a < nm; ++a) {
@@ -116,21 +123,22 @@ KernelInputs kernel_inputs(const SimulationSetup& st) {
     // A material pair is in use if two distinct particles can form it.
     for (std::size_t b = 0; b < nm; ++b)
       if (count[b] > (a == b ? 1u : 0u)) in.pp_used[a * nm + b] = true;
-    for (const Wall& w : st.walls) in.wall_used[a * nm + static_cast<std::size_t>(w.material)] = true;
+    for (const Wall& w : st.walls)
+      in.wall_used[a * nm + static_cast<std::size_t>(w.material)] = true;
   }
   return in;
 }
 
 TimeStepReport make_time_step_report(const SimulationSetup& st, const ForceKernel& kernel,
-                                const EngineState& s) {
+                                     const EngineState& s) {
   TimeStepReport r;
   r.dt = st.time_step.dt;
   r.rayleigh_time = std::numeric_limits<double>::infinity();
   const Particles& p = st.particles;
   for (std::size_t i = 0; i < p.size(); ++i) {
     const Material& m = st.materials[static_cast<std::size_t>(p.material[i])];
-    r.rayleigh_time = std::min(
-        r.rayleigh_time, rayleigh_time(p.r[i], m.density, m.shear_modulus, m.poisson_ratio));
+    r.rayleigh_time = std::min(r.rayleigh_time,
+                               rayleigh_time(p.r[i], m.density, m.shear_modulus, m.poisson_ratio));
   }
   double v = st.time_step.reference_speed;
   if (!(v > 0.0)) {
@@ -139,18 +147,21 @@ TimeStepReport make_time_step_report(const SimulationSetup& st, const ForceKerne
     const double vp = max_speed(p);
     const Vec3 span = st.domain.hi - st.domain.lo;
     const double g = norm(st.gravity);
-    const double fall = g > 0.0 ? std::sqrt(2.0 * g * std::abs(dot(span, st.gravity * (1.0 / g)))) : 0.0;
+    const double fall =
+        g > 0.0 ? std::sqrt(2.0 * g * std::abs(dot(span, st.gravity * (1.0 / g)))) : 0.0;
     v = std::max({2.0 * vp, vp + max_wall_speed(st.walls, st.domain), fall, 1e-3});
   }
   r.reference_speed = v;
-  r.contact_time = p.size() ? kernel.min_contact_time(s, v) : std::numeric_limits<double>::infinity();
+  r.contact_time =
+      p.size() ? kernel.min_contact_time(s, v) : std::numeric_limits<double>::infinity();
   r.rayleigh_fraction = r.dt / r.rayleigh_time;
   r.contact_fraction = r.dt / r.contact_time;
   if (r.rayleigh_fraction > st.time_step.max_rayleigh_fraction) {
     r.ok = false;
     r.problem = "time step " + fmt_g(r.dt, 6) + " s is " + fmt_g(r.rayleigh_fraction, 4) +
-                " of the Rayleigh time " + fmt_g(r.rayleigh_time, 6) + " s; allowed <= " +
-                fmt_g(st.time_step.max_rayleigh_fraction, 4) + " (set force to run anyway)";
+                " of the Rayleigh time " + fmt_g(r.rayleigh_time, 6) +
+                " s; allowed <= " + fmt_g(st.time_step.max_rayleigh_fraction, 4) +
+                " (set force to run anyway)";
   } else if (r.contact_fraction > st.time_step.max_contact_fraction) {
     r.ok = false;
     r.problem = "time step " + fmt_g(r.dt, 6) + " s is " + fmt_g(r.contact_fraction, 4) +
@@ -216,12 +227,13 @@ Simulation::Simulation(SimulationSetup st) : impl_(std::make_unique<Impl>()) {
     ke += 0.5 * p.m[i] * norm2(p.v[i]) + 0.5 / p.inv_i[i] * norm2(p.w[i]);
   }
   const double vw = max_wall_speed(m.s.walls, m.domain);
-  const double scale = ke + mass * norm(m.s.gravity) * norm(m.domain.hi - m.domain.lo) +
-                       0.5 * mass * vw * vw;
+  const double scale =
+      ke + mass * norm(m.s.gravity) * norm(m.domain.hi - m.domain.lo) + 0.5 * mass * vw * vw;
   m.ke_limit = m.fail_opt.blowup_factor * std::max(scale, 1e-30);
 
   m.apply_threads();
-  for (Wall& w : m.s.walls) w.place(0.0);
+  for (Wall& w : m.s.walls)
+    w.place(0.0);
   m.rebuild();
   m.kernel->compute(m.s);
 }
@@ -258,7 +270,8 @@ void Simulation::step() {
     max_d2 = std::max(max_d2, norm2(p.x[i] - m.s.list.x0[i]));
   }
   m.s.time = static_cast<double>(m.s.step + 1) * dt;
-  for (Wall& w : m.s.walls) w.place(m.s.time);
+  for (Wall& w : m.s.walls)
+    w.place(m.s.time);
   const double half_skin = 0.5 * m.skin;
   if (max_d2 > half_skin * half_skin) m.rebuild();
   m.kernel->compute(m.s);
@@ -276,14 +289,14 @@ RunStatus Simulation::check(std::string& reason) const {
   double ke = 0.0;
   for (std::size_t i = 0; i < p.size(); ++i) {
     if (!is_finite(p.x[i]) || !is_finite(p.v[i]) || !is_finite(p.w[i])) {
-      reason = "non-finite state of particle " + std::to_string(p.id[i]) + " at t = " +
-               fmt_g(m.s.time, 6) + " s";
+      reason = "non-finite state of particle " + std::to_string(p.id[i]) +
+               " at t = " + fmt_g(m.s.time, 6) + " s";
       return RunStatus::nan;
     }
     if (!m.domain.contains(p.x[i])) {
-      reason = "particle " + std::to_string(p.id[i]) + " left the domain at t = " +
-               fmt_g(m.s.time, 6) + " s (position " + fmt_g(p.x[i].x, 6) + ", " +
-               fmt_g(p.x[i].y, 6) + ", " + fmt_g(p.x[i].z, 6) + ")";
+      reason = "particle " + std::to_string(p.id[i]) +
+               " left the domain at t = " + fmt_g(m.s.time, 6) + " s (position " +
+               fmt_g(p.x[i].x, 6) + ", " + fmt_g(p.x[i].y, 6) + ", " + fmt_g(p.x[i].z, 6) + ")";
       return RunStatus::lost_particles;
     }
     ke += 0.5 * p.m[i] * norm2(p.v[i]) + 0.5 / p.inv_i[i] * norm2(p.w[i]);
@@ -296,7 +309,8 @@ RunStatus Simulation::check(std::string& reason) const {
   return RunStatus::completed;
 }
 
-RunSummary Simulation::run(double duration, const std::function<bool(const Simulation&)>& observer) {
+RunSummary Simulation::run(double duration,
+                           const std::function<bool(const Simulation&)>& observer) {
   Impl& m = *impl_;
   const auto t0 = std::chrono::steady_clock::now();
   const long n = std::lround(duration / m.s.dt);
@@ -321,16 +335,36 @@ RunSummary Simulation::run(double duration, const std::function<bool(const Simul
   return out;
 }
 
-double Simulation::time() const { return impl_->s.time; }
-long Simulation::steps() const { return impl_->s.step; }
-double Simulation::dt() const { return impl_->s.dt; }
-int Simulation::threads() const { return impl_->threads; }
-const Particles& Simulation::particles() const { return impl_->s.p; }
-const std::vector<Wall>& Simulation::walls() const { return impl_->s.walls; }
-const std::vector<Material>& Simulation::materials() const { return impl_->s.materials; }
-const TimeStepReport& Simulation::time_step_report() const { return impl_->ts_report; }
-std::size_t Simulation::contact_count() const { return impl_->kernel->active_contacts(); }
-const NeighborList& Simulation::neighbor_list() const { return impl_->s.list; }
+double Simulation::time() const {
+  return impl_->s.time;
+}
+long Simulation::steps() const {
+  return impl_->s.step;
+}
+double Simulation::dt() const {
+  return impl_->s.dt;
+}
+int Simulation::threads() const {
+  return impl_->threads;
+}
+const Particles& Simulation::particles() const {
+  return impl_->s.p;
+}
+const std::vector<Wall>& Simulation::walls() const {
+  return impl_->s.walls;
+}
+const std::vector<Material>& Simulation::materials() const {
+  return impl_->s.materials;
+}
+const TimeStepReport& Simulation::time_step_report() const {
+  return impl_->ts_report;
+}
+std::size_t Simulation::contact_count() const {
+  return impl_->kernel->active_contacts();
+}
+const NeighborList& Simulation::neighbor_list() const {
+  return impl_->s.list;
+}
 
 Energies Simulation::energies() const {
   const Impl& m = *impl_;

@@ -26,7 +26,7 @@ struct EngineState {
   std::vector<Material> materials;
   NeighborList list;
   std::vector<PairForce> pair_force;
-  std::vector<WallSums> block_sums;  // blocks x walls
+  std::vector<WallSums> block_sums; // blocks x walls
   Vec3 gravity;
   double dt = 0.0;
   double time = 0.0;

@@ -5,7 +5,9 @@
 
 namespace demcal::engine {
 
-double Motion::active_time(double t) const { return std::clamp(t, start, end) - start; }
+double Motion::active_time(double t) const {
+  return std::clamp(t, start, end) - start;
+}
 
 void Wall::place(double t) {
   time = t;

@@ -23,7 +23,9 @@ Hertz hertz(double estar, double rstar, double mstar, double v) {
           2.868 * std::pow(mstar * mstar / (rstar * estar * estar * v), 0.2)};
 }
 
-double sphere_mass(double r, double rho) { return rho * 4.0 / 3.0 * std::numbers::pi * r * r * r; }
+double sphere_mass(double r, double rho) {
+  return rho * 4.0 / 3.0 * std::numbers::pi * r * r * r;
+}
 
 /// Peak overlap, peak force and contact duration from an overlap history.
 Hertz measured(const std::vector<std::pair<double, double>>& overlap, double kcoef) {
@@ -49,24 +51,26 @@ Hertz measured(const std::vector<std::pair<double, double>>& overlap, double kco
 
 } // namespace
 
-TEST_CASE("Chung-Ooi test 1: two glass spheres match Hertz peak force and overlap and contact time within 1%",
+TEST_CASE("Chung-Ooi test 1: two glass spheres match Hertz peak force and overlap and contact time "
+          "within 1%",
           "[physics][chung_ooi]") {
   const auto tr = run_file("examples/chung_ooi/test1_two_spheres.json");
   REQUIRE(tr.summary.status == RunStatus::completed);
   const auto &a = tr.of(1), &b = tr.of(2);
   std::vector<std::pair<double, double>> ov;
-  for (std::size_t k = 0; k < a.size(); ++k) ov.push_back({a[k].t, 0.02 - (b[k].x.x - a[k].x.x)});
+  for (std::size_t k = 0; k < a.size(); ++k)
+    ov.push_back({a[k].t, 0.02 - (b[k].x.x - a[k].x.x)});
   const double estar = 4.8e10 / (2.0 * (1.0 - 0.04));
   const double m = sphere_mass(0.01, 2800);
   const Hertz ref = hertz(estar, 0.005, m / 2, 20.0);
   const Hertz got = measured(ov, 4.0 / 3.0 * estar * std::sqrt(0.005));
-  CHECK(ref.delta == Approx(274.1e-6).epsilon(0.001));  // the closed form itself, NOTES.md
+  CHECK(ref.delta == Approx(274.1e-6).epsilon(0.001)); // the closed form itself, NOTES.md
   CHECK(ref.force == Approx(10.70e3).epsilon(0.001));
   CHECK(ref.time == Approx(40.34e-6).epsilon(0.001));
   CHECK(got.delta == Approx(ref.delta).epsilon(0.01));
   CHECK(got.force == Approx(ref.force).epsilon(0.01));
   CHECK(got.time == Approx(ref.time).epsilon(0.01));
-  CHECK(a.back().v.x == Approx(-10.0).epsilon(1e-4));  // elastic: rebound speed = impact speed
+  CHECK(a.back().v.x == Approx(-10.0).epsilon(1e-4)); // elastic: rebound speed = impact speed
   CHECK(b.back().v.x == Approx(10.0).epsilon(1e-4));
 }
 
@@ -74,8 +78,9 @@ TEST_CASE("Chung-Ooi test 2: sphere on a rigid plane within 1% of Hertz", "[phys
   const auto tr = run_file("examples/chung_ooi/test2_sphere_plane.json");
   REQUIRE(tr.summary.status == RunStatus::completed);
   std::vector<std::pair<double, double>> ov;
-  for (const auto& s : tr.of(1)) ov.push_back({s.t, 0.1 - s.x.z});
-  const double estar = 7.0e10 / (1.0 - 0.09);  // rigid plane: only the sphere is compliant
+  for (const auto& s : tr.of(1))
+    ov.push_back({s.t, 0.1 - s.x.z});
+  const double estar = 7.0e10 / (1.0 - 0.09); // rigid plane: only the sphere is compliant
   const Hertz ref = hertz(estar, 0.1, sphere_mass(0.1, 2699), 0.2);
   const Hertz got = measured(ov, 4.0 / 3.0 * estar * std::sqrt(0.1));
   CHECK(ref.delta == Approx(49.72e-6).epsilon(0.001));
@@ -87,7 +92,8 @@ TEST_CASE("Chung-Ooi test 2: sphere on a rigid plane within 1% of Hertz", "[phys
   CHECK(tr.of(1).back().v.z == Approx(0.2).epsilon(1e-4));
 }
 
-TEST_CASE("Chung-Ooi test 3: e_out within 0.01 of e_in for e_in = 0.1 ... 1.0", "[physics][chung_ooi]") {
+TEST_CASE("Chung-Ooi test 3: e_out within 0.01 of e_in for e_in = 0.1 ... 1.0",
+          "[physics][chung_ooi]") {
   const auto tr = run_file("examples/chung_ooi/test3_restitution.json");
   REQUIRE(tr.summary.status == RunStatus::completed);
   for (int k = 1; k <= 10; ++k) {
@@ -129,6 +135,6 @@ TEST_CASE("Chung-Ooi test 7: opposite spins stay unchanged and same-sense spins 
   const double w3 = tr.of(3).back().w.y, w4 = tr.of(4).back().w.y;
   CHECK(w3 < 1.9);
   CHECK(w4 < 1.9);
-  CHECK(w3 == Approx(w4).epsilon(1e-9));  // symmetric impact
-  CHECK(std::abs(tr.of(3).back().v.z) > 1e-3);  // and tangential velocity is generated
+  CHECK(w3 == Approx(w4).epsilon(1e-9));       // symmetric impact
+  CHECK(std::abs(tr.of(3).back().v.z) > 1e-3); // and tangential velocity is generated
 }

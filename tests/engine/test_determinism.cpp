@@ -12,24 +12,46 @@ using nlohmann::json;
 namespace {
 
 json small_bed(int threads) {
-  return {{"seed", 42},
-          {"threads", threads},
-          {"domain", {{"min", {-0.025, -0.025, -0.001}}, {"max", {0.025, 0.025, 0.1}}}},
-          {"materials", {{{"name", "powder"}, {"youngs_modulus", 5e6}, {"poisson_ratio", 0.3}, {"density", 2500}}}},
-          {"interactions", {{{"materials", {"powder", "powder"}}, {"restitution", 0.5}, {"friction", 0.5},
-                             {"rolling_friction", 0.1}}}},
-          {"generate", {{{"count", 600}, {"material", "powder"}, {"radius_min", 0.0012}, {"radius_max", 0.0018},
-                         {"region", {{"type", "cylinder"}, {"center", {0, 0, 0}}, {"radius", 0.018},
-                                     {"z_min", 0.002}, {"z_max", 0.09}}}}}},
-          {"walls", {{{"name", "base"}, {"type", "plane"}, {"point", {0, 0, 0}}, {"normal", {0, 0, 1}}, {"material", "powder"}},
-                     {{"name", "vessel"}, {"type", "cylinder"}, {"point", {0, 0, 0}}, {"radius", 0.02}, {"material", "powder"},
-                      {"motion", {{"angular_velocity", 3.0}}}}}},
-          {"time_step", 1e-5},
-          {"duration", 0.08}};
+  return {
+      {"seed", 42},
+      {"threads", threads},
+      {"domain", {{"min", {-0.025, -0.025, -0.001}}, {"max", {0.025, 0.025, 0.1}}}},
+      {"materials",
+       {{{"name", "powder"}, {"youngs_modulus", 5e6}, {"poisson_ratio", 0.3}, {"density", 2500}}}},
+      {"interactions",
+       {{{"materials", {"powder", "powder"}},
+         {"restitution", 0.5},
+         {"friction", 0.5},
+         {"rolling_friction", 0.1}}}},
+      {"generate",
+       {{{"count", 600},
+         {"material", "powder"},
+         {"radius_min", 0.0012},
+         {"radius_max", 0.0018},
+         {"region",
+          {{"type", "cylinder"},
+           {"center", {0, 0, 0}},
+           {"radius", 0.018},
+           {"z_min", 0.002},
+           {"z_max", 0.09}}}}}},
+      {"walls",
+       {{{"name", "base"},
+         {"type", "plane"},
+         {"point", {0, 0, 0}},
+         {"normal", {0, 0, 1}},
+         {"material", "powder"}},
+        {{"name", "vessel"},
+         {"type", "cylinder"},
+         {"point", {0, 0, 0}},
+         {"radius", 0.02},
+         {"material", "powder"},
+         {"motion", {{"angular_velocity", 3.0}}}}}},
+      {"time_step", 1e-5},
+      {"duration", 0.08}};
 }
 
 struct Fingerprint {
-  std::vector<double> state;  // x, v, w of every particle in id order, then wall force and torque
+  std::vector<double> state; // x, v, w of every particle in id order, then wall force and torque
 };
 
 Fingerprint run_bed(int threads) {
@@ -39,13 +61,16 @@ Fingerprint run_bed(int threads) {
   REQUIRE(s.status == RunStatus::completed);
   const Particles& p = sim.particles();
   std::vector<std::size_t> slot(p.size());
-  for (std::size_t i = 0; i < p.size(); ++i) slot[static_cast<std::size_t>(p.id[i])] = i;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    slot[static_cast<std::size_t>(p.id[i])] = i;
   Fingerprint f;
   for (std::size_t id = 0; id < p.size(); ++id) {
     const std::size_t i = slot[id];
-    for (const Vec3* q : {&p.x[i], &p.v[i], &p.w[i]}) f.state.insert(f.state.end(), {q->x, q->y, q->z});
+    for (const Vec3* q : {&p.x[i], &p.v[i], &p.w[i]})
+      f.state.insert(f.state.end(), {q->x, q->y, q->z});
   }
-  for (const Wall& w : sim.walls()) f.state.insert(f.state.end(), {w.force.z, w.axial_torque()});
+  for (const Wall& w : sim.walls())
+    f.state.insert(f.state.end(), {w.force.z, w.axial_torque()});
   return f;
 }
 
@@ -55,23 +80,27 @@ TEST_CASE("Same inputs and thread count give bit-identical results", "[physics][
   const Fingerprint a = run_bed(2), b = run_bed(2);
   REQUIRE(a.state.size() == b.state.size());
   std::size_t differ = 0;
-  for (std::size_t k = 0; k < a.state.size(); ++k) differ += a.state[k] != b.state[k];
+  for (std::size_t k = 0; k < a.state.size(); ++k)
+    differ += a.state[k] != b.state[k];
   CHECK(differ == 0);
 }
 
-TEST_CASE("Results are also bit-identical across thread counts (1 vs 2)", "[physics][determinism]") {
+TEST_CASE("Results are also bit-identical across thread counts (1 vs 2)",
+          "[physics][determinism]") {
   // Pair forces go to a per-pair buffer and are gathered per particle in list order; reductions
   // use fixed-size blocks: the summation order never depends on the thread count.
   const Fingerprint a = run_bed(1), b = run_bed(2);
   std::size_t differ = 0;
-  for (std::size_t k = 0; k < a.state.size(); ++k) differ += a.state[k] != b.state[k];
+  for (std::size_t k = 0; k < a.state.size(); ++k)
+    differ += a.state[k] != b.state[k];
   CHECK(differ == 0);
 }
 
 TEST_CASE("Golden regression: frictional bed in a rotating vessel", "[physics][golden]") {
   // Reference values from tests/engine/golden_hertz_bed.json, produced by this engine (Release,
   // x86-64, GCC 12). Tolerance: 1e-6 relative on the aggregates. A change beyond it is a change of
-  // physics or numerics and must be explained, then the file regenerated with DEMCAL_WRITE_GOLDEN=1.
+  // physics or numerics and must be explained, then the file regenerated with
+  // DEMCAL_WRITE_GOLDEN=1.
   const Fingerprint f = run_bed(2);
   double sum_z = 0, sum_v2 = 0, sum_w2 = 0;
   const std::size_t n = (f.state.size() - 4) / 9;
@@ -82,8 +111,11 @@ TEST_CASE("Golden regression: frictional bed in a rotating vessel", "[physics][g
     sum_w2 += f.state[9 * i + 6] * f.state[9 * i + 6] + f.state[9 * i + 7] * f.state[9 * i + 7] +
               f.state[9 * i + 8] * f.state[9 * i + 8];
   }
-  const json got = {{"mean_z", sum_z / static_cast<double>(n)}, {"sum_v2", sum_v2}, {"sum_w2", sum_w2},
-                    {"base_fz", f.state[f.state.size() - 4]}, {"vessel_torque", f.state.back()}};
+  const json got = {{"mean_z", sum_z / static_cast<double>(n)},
+                    {"sum_v2", sum_v2},
+                    {"sum_w2", sum_w2},
+                    {"base_fz", f.state[f.state.size() - 4]},
+                    {"vessel_torque", f.state.back()}};
   const std::string path = demcal::testing::source_path("tests/engine/golden_hertz_bed.json");
   if (std::getenv("DEMCAL_WRITE_GOLDEN")) std::ofstream(path) << got.dump(2) << "\n";
   std::ifstream in(path);

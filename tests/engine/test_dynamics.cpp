@@ -29,10 +29,16 @@ json sphere_on_plane(double v0, double mu, double mu_r, double radius = 0.005) {
              {"friction", mu},
              {"rolling_friction", mu_r}}}},
           {"particles",
-           {{{"id", 1}, {"position", {0.0, 0.0, radius - d}}, {"velocity", {v0, 0.0, 0.0}},
-             {"radius", radius}, {"material", "ball"}}}},
+           {{{"id", 1},
+             {"position", {0.0, 0.0, radius - d}},
+             {"velocity", {v0, 0.0, 0.0}},
+             {"radius", radius},
+             {"material", "ball"}}}},
           {"walls",
-           {{{"name", "floor"}, {"type", "plane"}, {"point", {0, 0, 0}}, {"normal", {0, 0, 1}},
+           {{{"name", "floor"},
+             {"type", "plane"},
+             {"point", {0, 0, 0}},
+             {"normal", {0, 0, 1}},
              {"material", "floor"}}}},
           {"time_step", 1e-5},
           {"duration", 0.2}};
@@ -62,11 +68,12 @@ TEST_CASE("A sphere launched sliding starts rolling at 5/7 v0 after 2 v0/(7 mu g
   CHECK(s.back().w.y * r == Approx(5.0 / 7.0 * v0).epsilon(0.01));
 }
 
-TEST_CASE("Rolling resistance stops a rolling sphere and leaves a sphere at rest without jitter", "[physics]") {
+TEST_CASE("Rolling resistance stops a rolling sphere and leaves a sphere at rest without jitter",
+          "[physics]") {
   SECTION("at rest") {
     // A small initial spin about every axis is braked to zero and stays exactly zero. Without the
-    // cap, the constant torque mu_r F_n R would flip sign each step and leave |w| ~ mu_r F_n R dt / I
-    // (about 5 rad/s here) of jitter.
+    // cap, the constant torque mu_r F_n R would flip sign each step and leave |w| ~ mu_r F_n R dt /
+    // I (about 5 rad/s here) of jitter.
     json j = sphere_on_plane(0.0, 0.5, 0.1);
     j["particles"][0]["spin"] = {0.3, -0.2, 0.5};
     const Scenario sc = parse(j);
@@ -126,17 +133,23 @@ double max_energy_drift(double dt) {
       json p = {0.0, 0.0, 0.0}, n = {0.0, 0.0, 0.0};
       p[a] = s ? 0.0035 : -0.0035;
       n[a] = s ? -1.0 : 1.0;
-      walls.push_back({{"name", names[2 * a + s]}, {"type", "plane"}, {"point", p}, {"normal", n},
+      walls.push_back({{"name", names[2 * a + s]},
+                       {"type", "plane"},
+                       {"point", p},
+                       {"normal", n},
                        {"material", "glass"}});
     }
-  json j = {{"domain", {{"min", {-0.004, -0.004, -0.004}}, {"max", {0.004, 0.004, 0.004}}}},
-            {"gravity", {0, 0, 0}},
-            {"materials", {{{"name", "glass"}, {"youngs_modulus", 1e8}, {"poisson_ratio", 0.25}, {"density", 2500}}}},
-            {"interactions", {{{"materials", {"glass", "glass"}}, {"restitution", 1.0}, {"friction", 0.0}}}},
-            {"particles", parts},
-            {"walls", walls},
-            {"time_step", {{"dt", dt}, {"max_contact_fraction", 0.5}}},
-            {"duration", 0.02}};
+  json j = {
+      {"domain", {{"min", {-0.004, -0.004, -0.004}}, {"max", {0.004, 0.004, 0.004}}}},
+      {"gravity", {0, 0, 0}},
+      {"materials",
+       {{{"name", "glass"}, {"youngs_modulus", 1e8}, {"poisson_ratio", 0.25}, {"density", 2500}}}},
+      {"interactions",
+       {{{"materials", {"glass", "glass"}}, {"restitution", 1.0}, {"friction", 0.0}}}},
+      {"particles", parts},
+      {"walls", walls},
+      {"time_step", {{"dt", dt}, {"max_contact_fraction", 0.5}}},
+      {"duration", 0.02}};
   const Scenario sc = parse(j);
   Simulation sim(sc.setup);
   const double e0 = sim.energies().total();
@@ -152,7 +165,8 @@ double max_energy_drift(double dt) {
 
 TEST_CASE("An elastic frictionless packing conserves energy with the dt^2 error of velocity Verlet",
           "[physics]") {
-  const double e1 = max_energy_drift(4e-6), e2 = max_energy_drift(2e-6), e3 = max_energy_drift(1e-6);
+  const double e1 = max_energy_drift(4e-6), e2 = max_energy_drift(2e-6),
+               e3 = max_energy_drift(1e-6);
   INFO("max relative energy error: " << e1 << ", " << e2 << ", " << e3);
   CHECK(e1 < 1e-2);
   // Halving dt divides the error by about 4 (second order): observed order log2(e1/e2).
@@ -166,9 +180,14 @@ TEST_CASE("Moving walls: a rotating disc carries a sphere and a translating plan
     const double omega = 2.0, r0 = 0.05;
     json j = sphere_on_plane(0.0, 0.5, 0.3);
     j["particles"][0]["position"][0] = r0;
-    j["walls"] = {{{"name", "disc"}, {"type", "disc"}, {"point", {0, 0, 0}}, {"normal", {0, 0, 1}},
-                   {"radius", 0.1}, {"material", "floor"},
-                   {"motion", {{"angular_velocity", omega}, {"axis", {0, 0, 1}}, {"origin", {0, 0, 0}}}}}};
+    j["walls"] = {
+        {{"name", "disc"},
+         {"type", "disc"},
+         {"point", {0, 0, 0}},
+         {"normal", {0, 0, 1}},
+         {"radius", 0.1},
+         {"material", "floor"},
+         {"motion", {{"angular_velocity", omega}, {"axis", {0, 0, 1}}, {"origin", {0, 0, 0}}}}}};
     j["duration"] = 2.0;
     const Scenario sc = parse(j);
     const auto tr = run_recorded(sc.setup, sc.duration, 100);
@@ -203,16 +222,22 @@ TEST_CASE("Moving walls: a rotating disc carries a sphere and a translating plan
   }
 }
 
-TEST_CASE("Tangential history survives neighbour-list rebuilds and slot reordering", "[physics][neighbor]") {
+TEST_CASE("Tangential history survives neighbour-list rebuilds and slot reordering",
+          "[physics][neighbor]") {
   // Sphere A slides over sphere B, which rests on a floor: a long frictional A-B contact. A tiny
   // skin forces a rebuild (and a spatial reorder that swaps A and B) every few steps; a huge skin
   // never rebuilds. If the history were lost or mis-signed the trajectories would differ.
   auto make = [](double skin) {
     json j = sphere_on_plane(0.0, 0.5, 0.0);
-    j["particles"] = {{{"id", 1}, {"position", {0.0, 0.0, 0.005}}, {"radius", 0.005}, {"material", "ball"}},
-                      {{"id", 2}, {"position", {0.0015, 0.0003, 0.0149}}, {"velocity", {0.05, 0.02, 0.0}},
-                       {"radius", 0.005}, {"material", "ball"}}};
-    j["interactions"].push_back({{"materials", {"ball", "ball"}}, {"restitution", 0.5}, {"friction", 0.5}});
+    j["particles"] = {
+        {{"id", 1}, {"position", {0.0, 0.0, 0.005}}, {"radius", 0.005}, {"material", "ball"}},
+        {{"id", 2},
+         {"position", {0.0015, 0.0003, 0.0149}},
+         {"velocity", {0.05, 0.02, 0.0}},
+         {"radius", 0.005},
+         {"material", "ball"}}};
+    j["interactions"].push_back(
+        {{"materials", {"ball", "ball"}}, {"restitution", 0.5}, {"friction", 0.5}});
     j["neighbor"] = {{"skin", skin}};
     j["duration"] = 0.05;
     return parse(j);

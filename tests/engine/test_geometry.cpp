@@ -20,9 +20,9 @@ TEST_CASE("Plane and disc and cylinder contacts", "[unit][walls]") {
   Wall disc;
   disc.geometry = {WallType::disc, {0, 0, 0}, {0, 0, 1}, 0.1, -1e300, 1e300};
   disc.place(0);
-  CHECK(disc.closest({0.05, 0, -0.0005}, 0.001).delta == Approx(0.0005));  // both faces
+  CHECK(disc.closest({0.05, 0, -0.0005}, 0.001).delta == Approx(0.0005)); // both faces
   CHECK(disc.closest({0.05, 0, -0.0005}, 0.001).n.z == Approx(1));
-  CHECK(disc.closest({0.1005, 0, 0}, 0.001).delta == Approx(0.0005));  // rim
+  CHECK(disc.closest({0.1005, 0, 0}, 0.001).delta == Approx(0.0005)); // rim
   CHECK(disc.closest({0.2, 0, 0}, 0.001).delta < 0);
 
   Wall cyl;
@@ -31,7 +31,7 @@ TEST_CASE("Plane and disc and cylinder contacts", "[unit][walls]") {
   auto k = cyl.closest({0.0395, 0, 0.05}, 0.001);
   CHECK(k.delta == Approx(0.0005));
   CHECK(k.n.x == Approx(1));
-  CHECK(cyl.closest({0.0395, 0, 0.2}, 0.001).delta < 0);  // beyond its extent
+  CHECK(cyl.closest({0.0395, 0, 0.2}, 0.001).delta < 0); // beyond its extent
 }
 
 TEST_CASE("Helical motion: translation plus rotation and surface velocity", "[unit][walls]") {
@@ -50,7 +50,7 @@ TEST_CASE("Helical motion: translation plus rotation and surface velocity", "[un
   CHECK(std::hypot(v.x, v.y) == Approx(4.0 * 0.01));
   w.motion.end = 0.25;
   w.place(0.5);
-  CHECK(w.current.point.z == Approx(0.1 - 0.0025));  // stopped at the end of its window
+  CHECK(w.current.point.z == Approx(0.1 - 0.0025)); // stopped at the end of its window
   CHECK(norm(w.surface_velocity(w.current.point)) == 0.0);
 }
 
@@ -79,7 +79,8 @@ TEST_CASE("Verlet list equals the brute-force pair set and is sorted", "[unit][n
   // The transposed index covers every pair exactly once.
   std::size_t covered = 0;
   for (std::uint32_t j = 0; j < p.size(); ++j)
-    for (std::uint32_t q = L.t_offset[j]; q < L.t_offset[j + 1]; ++q) covered += L.j[L.t_pair[q]] == j;
+    for (std::uint32_t q = L.t_offset[j]; q < L.t_offset[j + 1]; ++q)
+      covered += L.j[L.t_pair[q]] == j;
   CHECK(covered == L.pairs());
   // Spatial order is a permutation.
   auto order = spatial_order(p, g);

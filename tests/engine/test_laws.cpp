@@ -22,7 +22,8 @@ TEST_CASE("Dashpot factor limits and value", "[unit][laws]") {
   CHECK(dashpot_factor(1.0) == 0.0);
   CHECK(dashpot_factor(0.0) == Approx(2.0 * std::sqrt(5.0 / 6.0)));
   const double l = std::log(0.5);
-  CHECK(dashpot_factor(0.5) == Approx(2 * std::sqrt(5.0 / 6.0) * -l / std::sqrt(l * l + M_PI * M_PI)));
+  CHECK(dashpot_factor(0.5) ==
+        Approx(2 * std::sqrt(5.0 / 6.0) * -l / std::sqrt(l * l + M_PI * M_PI)));
 }
 
 TEST_CASE("Hertz-Mindlin normal force and tangential spring and Coulomb limit", "[unit][laws]") {
@@ -37,8 +38,9 @@ TEST_CASE("Hertz-Mindlin normal force and tangential spring and Coulomb limit", 
     const ContactForce f = HertzMindlin::eval(p, c, h);
     const double fn = 4.0 / 3.0 * estar * std::sqrt(R) * std::pow(delta, 1.5);
     CHECK(f.fn == Approx(fn));
-    CHECK(f.f.x == Approx(-fn));  // pushes i away from j
-    CHECK(HertzMindlin::elastic_energy(p, delta, R, h) == Approx(8.0 / 15.0 * estar * std::sqrt(R) * std::pow(delta, 2.5)));
+    CHECK(f.f.x == Approx(-fn)); // pushes i away from j
+    CHECK(HertzMindlin::elastic_energy(p, delta, R, h) ==
+          Approx(8.0 / 15.0 * estar * std::sqrt(R) * std::pow(delta, 2.5)));
   }
   SECTION("tangential stick, then sliding at mu F_n") {
     const Vec3 vt{0, 1e-3, 0};
@@ -48,7 +50,8 @@ TEST_CASE("Hertz-Mindlin normal force and tangential spring and Coulomb limit", 
     CHECK(h.xi.y == Approx(1e-3 * dt));
     CHECK(f.f.y == Approx(-st * 1e-3 * dt));
     ContactForce g{};
-    for (int k = 0; k < 100000; ++k) g = HertzMindlin::eval(p, c, h);
+    for (int k = 0; k < 100000; ++k)
+      g = HertzMindlin::eval(p, c, h);
     CHECK(std::abs(g.f.y) == Approx(0.5 * g.fn).epsilon(1e-12));
     CHECK(g.f.y < 0);
   }
@@ -58,7 +61,8 @@ TEST_CASE("Hertz-Mindlin normal force and tangential spring and Coulomb limit", 
   }
 }
 
-TEST_CASE("Rolling torque opposes relative rotation and never exceeds the stopping torque", "[unit][laws]") {
+TEST_CASE("Rolling torque opposes relative rotation and never exceeds the stopping torque",
+          "[unit][laws]") {
   const Vec3 w{0, 2.0, 0};
   const Vec3 m = rolling_torque(0.1, 10.0, 0.001, w, 1e-6, 1e-5);
   CHECK(m.y == Approx(-0.1 * 10.0 * 0.001));
@@ -72,7 +76,8 @@ TEST_CASE("Rolling torque opposes relative rotation and never exceeds the stoppi
 
 TEST_CASE("Rayleigh time step of seed Eq. 16", "[unit][laws]") {
   const double r = 0.0015, rho = 2500, G = 5e6 / 2.6, nu = 0.3;
-  CHECK(rayleigh_time(r, rho, G, nu) == Approx(M_PI * r * std::sqrt(rho / G) / (0.1631 * nu + 0.8766)));
+  CHECK(rayleigh_time(r, rho, G, nu) ==
+        Approx(M_PI * r * std::sqrt(rho / G) / (0.1631 * nu + 0.8766)));
   CHECK(rayleigh_time(r, rho, G, nu) == Approx(1.836e-4).epsilon(1e-3));
 }
 

@@ -16,7 +16,11 @@ std::string fmt_f(double v, int decimals) {
   return buf;
 }
 
-const char* version() { return DEMCAL_VERSION; }
-const char* git_revision() { return DEMCAL_GIT_REVISION; }
+const char* version() {
+  return DEMCAL_VERSION;
+}
+const char* git_revision() {
+  return DEMCAL_GIT_REVISION;
+}
 
 } // namespace demcal

@@ -36,24 +36,32 @@ nlohmann::json JsonNode::load_file(const std::string& file) {
   }
 }
 
-void JsonNode::fail(const std::string& what) const { throw InputError(where() + ": " + what); }
+void JsonNode::fail(const std::string& what) const {
+  throw InputError(where() + ": " + what);
+}
 
-static const char* type_name(const nlohmann::json& j) { return j.type_name(); }
+static const char* type_name(const nlohmann::json& j) {
+  return j.type_name();
+}
 
 void JsonNode::require_object() const {
   if (!j_->is_object()) fail(std::string("expected an object, got ") + type_name(*j_));
 }
 
-bool JsonNode::has(const std::string& key) const { return j_->is_object() && j_->contains(key); }
+bool JsonNode::has(const std::string& key) const {
+  return j_->is_object() && j_->contains(key);
+}
 
 void JsonNode::allow_keys(std::initializer_list<const char*> keys) const {
   require_object();
   for (auto it = j_->begin(); it != j_->end(); ++it) {
     bool ok = false;
-    for (const char* k : keys) ok = ok || it.key() == k;
+    for (const char* k : keys)
+      ok = ok || it.key() == k;
     if (!ok) {
       std::string list;
-      for (const char* k : keys) list += (list.empty() ? "" : ", ") + std::string(k);
+      for (const char* k : keys)
+        list += (list.empty() ? "" : ", ") + std::string(k);
       JsonNode(*j_, file_, path_ + "/" + it.key())
           .fail("unknown key \"" + it.key() + "\" (allowed: " + list + ")");
     }
@@ -80,10 +88,11 @@ std::size_t JsonNode::size() const {
 std::vector<JsonNode> JsonNode::array(const std::string& key, std::size_t min_len) const {
   JsonNode a = child(key);
   const std::size_t n = a.size();
-  if (n < min_len) a.fail("expected at least " + std::to_string(min_len) + " entries, got " +
-                          std::to_string(n));
+  if (n < min_len)
+    a.fail("expected at least " + std::to_string(min_len) + " entries, got " + std::to_string(n));
   std::vector<JsonNode> out;
-  for (std::size_t i = 0; i < n; ++i) out.push_back(a.at(i));
+  for (std::size_t i = 0; i < n; ++i)
+    out.push_back(a.at(i));
   return out;
 }
 
@@ -94,7 +103,9 @@ double JsonNode::as_number(Range r) const {
   return v;
 }
 
-double JsonNode::number(const std::string& key, Range r) const { return child(key).as_number(r); }
+double JsonNode::number(const std::string& key, Range r) const {
+  return child(key).as_number(r);
+}
 
 double JsonNode::number(const std::string& key, Range r, double fallback) const {
   return has(key) ? child(key).as_number(r) : fallback;
@@ -119,7 +130,8 @@ long long JsonNode::integer(const std::string& key, long long lo, long long hi,
 bool JsonNode::boolean(const std::string& key, bool fallback) const {
   if (!has(key)) return fallback;
   JsonNode c = child(key);
-  if (!c.raw().is_boolean()) c.fail(std::string("expected true or false, got ") + type_name(c.raw()));
+  if (!c.raw().is_boolean())
+    c.fail(std::string("expected true or false, got ") + type_name(c.raw()));
   return c.raw().get<bool>();
 }
 
@@ -150,7 +162,8 @@ std::array<double, 3> JsonNode::vec3(const std::string& key) const {
   if (!c.raw().is_array() || c.raw().size() != 3)
     c.fail("expected an array of 3 numbers [x, y, z]");
   std::array<double, 3> v{};
-  for (std::size_t i = 0; i < 3; ++i) v[i] = c.at(i).as_number(Range::any());
+  for (std::size_t i = 0; i < 3; ++i)
+    v[i] = c.at(i).as_number(Range::any());
   return v;
 }
 

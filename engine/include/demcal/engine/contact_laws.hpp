@@ -21,12 +21,12 @@ namespace demcal::engine {
 
 /// Geometry and kinematics of one contact, as seen from body i.
 struct ContactKinematics {
-  double delta;  // normal overlap [m], > 0
-  Vec3 n;        // unit normal from i towards j (or towards the wall)
-  Vec3 vrel;     // velocity of i's contact point relative to j's [m/s]
-  double Rstar;  // effective radius R* = r_i r_j/(r_i + r_j) [m] (r_i at a wall)
-  double mstar;  // effective mass m* = m_i m_j/(m_i + m_j) [kg] (m_i at a wall)
-  double dt;     // time step [s]
+  double delta; // normal overlap [m], > 0
+  Vec3 n;       // unit normal from i towards j (or towards the wall)
+  Vec3 vrel;    // velocity of i's contact point relative to j's [m/s]
+  double Rstar; // effective radius R* = r_i r_j/(r_i + r_j) [m] (r_i at a wall)
+  double mstar; // effective mass m* = m_i m_j/(m_i + m_j) [kg] (m_i at a wall)
+  double dt;    // time step [s]
 };
 
 /// Result of a law: the force on i (the force on j is its negative) and the normal force magnitude
@@ -37,8 +37,8 @@ struct ContactForce {
 };
 
 /// Damping factor of the Tsuji-type dashpot, 2 sqrt(5/6) |ln e| / sqrt(ln^2 e + pi^2), so that
-/// c = factor * sqrt(m* S) with S the tangent stiffness (NOTES.md section 2). Limits: e = 1 gives 0,
-/// e -> 0 gives 2 sqrt(5/6).
+/// c = factor * sqrt(m* S) with S the tangent stiffness (NOTES.md section 2). Limits: e = 1 gives
+/// 0, e -> 0 gives 2 sqrt(5/6).
 inline double dashpot_factor(double e) {
   if (e >= 1.0) return 0.0;
   const double two_sqrt_5_6 = 2.0 * std::sqrt(5.0 / 6.0);
@@ -62,17 +62,17 @@ struct HertzMindlin {
   static constexpr const char* name = "hertz_mindlin";
 
   struct Params {
-    double kn_coef;  // (4/3) E* [Pa]
-    double sn_coef;  // 2 E* [Pa]
-    double st_coef;  // 8 G* [Pa]
-    double damp;     // beta' [-]
-    double mu;       // Coulomb friction [-]
-    double mu_r;     // rolling friction [-]
-    double estar;    // E* [Pa]
+    double kn_coef; // (4/3) E* [Pa]
+    double sn_coef; // 2 E* [Pa]
+    double st_coef; // 8 G* [Pa]
+    double damp;    // beta' [-]
+    double mu;      // Coulomb friction [-]
+    double mu_r;    // rolling friction [-]
+    double estar;   // E* [Pa]
   };
 
   struct History {
-    Vec3 xi;  // tangential spring displacement [m], in the tangent plane
+    Vec3 xi; // tangential spring displacement [m], in the tangent plane
     /// The same contact seen from the other body (pair stored as (j, i)).
     void flip() { xi = -xi; }
     bool active() const { return xi.x != 0.0 || xi.y != 0.0 || xi.z != 0.0; }
@@ -80,7 +80,7 @@ struct HertzMindlin {
 
   static Params make(const Material& a, const Material& b, const Interaction& in) {
     const double es = effective_youngs(a, b), gs = effective_shear(a, b);
-    return {4.0 / 3.0 * es, 2.0 * es, 8.0 * gs, dashpot_factor(in.restitution), in.friction,
+    return {4.0 / 3.0 * es,      2.0 * es, 8.0 * gs, dashpot_factor(in.restitution), in.friction,
             in.rolling_friction, es};
   }
 

@@ -26,11 +26,11 @@ struct CellGrid {
 };
 
 struct NeighborList {
-  std::vector<std::uint32_t> offset;    // n + 1 row starts
-  std::vector<std::uint32_t> j;         // partner slots
-  std::vector<std::uint32_t> t_offset;  // n + 1 starts of the transposed index
-  std::vector<std::uint32_t> t_pair;    // pair indices k with j[k] == particle
-  std::vector<Vec3> x0;                 // positions at build time
+  std::vector<std::uint32_t> offset;   // n + 1 row starts
+  std::vector<std::uint32_t> j;        // partner slots
+  std::vector<std::uint32_t> t_offset; // n + 1 starts of the transposed index
+  std::vector<std::uint32_t> t_pair;   // pair indices k with j[k] == particle
+  std::vector<Vec3> x0;                // positions at build time
   double skin = 0.0;
   long builds = 0;
 

@@ -38,7 +38,7 @@ private:
   long history_every_ = 0;
   File particles_, energy_;
   std::vector<File> walls_;
-  std::vector<std::int64_t> ids_;  // sorted ids written to particles.csv
+  std::vector<std::int64_t> ids_; // sorted ids written to particles.csv
 };
 
 /// A run summary as JSON (what summary.json holds).

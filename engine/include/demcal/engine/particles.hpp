@@ -10,15 +10,15 @@
 namespace demcal::engine {
 
 struct Particles {
-  std::vector<Vec3> x;      // position [m]
-  std::vector<Vec3> v;      // velocity [m/s]
-  std::vector<Vec3> w;      // angular velocity [rad/s]
-  std::vector<Vec3> f;      // force [N]
-  std::vector<Vec3> t;      // torque [N m]
-  std::vector<double> r;    // radius [m]
-  std::vector<double> m;    // mass [kg]
+  std::vector<Vec3> x;   // position [m]
+  std::vector<Vec3> v;   // velocity [m/s]
+  std::vector<Vec3> w;   // angular velocity [rad/s]
+  std::vector<Vec3> f;   // force [N]
+  std::vector<Vec3> t;   // torque [N m]
+  std::vector<double> r; // radius [m]
+  std::vector<double> m; // mass [kg]
   std::vector<double> inv_m;
-  std::vector<double> inv_i;  // 1 / moment of inertia, sphere I = (2/5) m r^2
+  std::vector<double> inv_i; // 1 / moment of inertia, sphere I = (2/5) m r^2
   std::vector<std::int32_t> material;
   std::vector<std::int64_t> id;
 

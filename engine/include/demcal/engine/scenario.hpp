@@ -12,12 +12,12 @@
 namespace demcal::engine {
 
 struct OutputOptions {
-  long history_steps = 0;  // write the history every N steps (0: history_interval in seconds)
+  long history_steps = 0; // write the history every N steps (0: history_interval in seconds)
   double history_interval = 0.0;
   enum class Select { all, none, list } history = Select::all;
   std::vector<std::int64_t> history_ids;
-  long energy_steps = 0;  // 0: no energy.csv
-  bool geometry = true;   // geometry_<wall>.csv at the history interval
+  long energy_steps = 0; // 0: no energy.csv
+  bool geometry = true;  // geometry_<wall>.csv at the history interval
 };
 
 struct Scenario {
@@ -38,7 +38,7 @@ Scenario parse_scenario(const nlohmann::json& j, const std::string& file);
 class Random {
 public:
   explicit Random(std::uint64_t seed);
-  double uniform();  // [0, 1)
+  double uniform(); // [0, 1)
   double uniform(double a, double b) { return a + (b - a) * uniform(); }
 
 private:

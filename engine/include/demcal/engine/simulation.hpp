@@ -27,56 +27,56 @@ struct Domain {
 };
 
 struct TimeStepOptions {
-  double dt = 0.0;                     // [s]
-  double max_rayleigh_fraction = 0.3;  // dt / T_R allowed (seed Eq. 16)
-  double max_contact_fraction = 0.1;   // dt / t_c allowed, t_c the shortest Hertz contact
-  double reference_speed = 0.0;        // impact speed for t_c [m/s]; 0 = estimated
-  bool force = false;                  // run even if a limit is exceeded
+  double dt = 0.0;                    // [s]
+  double max_rayleigh_fraction = 0.3; // dt / T_R allowed (seed Eq. 16)
+  double max_contact_fraction = 0.1;  // dt / t_c allowed, t_c the shortest Hertz contact
+  double reference_speed = 0.0;       // impact speed for t_c [m/s]; 0 = estimated
+  bool force = false;                 // run even if a limit is exceeded
 };
 
 struct NeighborOptions {
-  double skin = 0.0;    // [m]; 0 = 0.4 r_min
-  bool reorder = true;  // spatially sort particle slots at each rebuild
+  double skin = 0.0;   // [m]; 0 = 0.4 r_min
+  bool reorder = true; // spatially sort particle slots at each rebuild
 };
 
 struct FailureOptions {
-  double blowup_factor = 100.0;  // kinetic energy limit as a multiple of the energy scale
-  long check_interval = 100;     // steps between checks (and always at the end)
+  double blowup_factor = 100.0; // kinetic energy limit as a multiple of the energy scale
+  long check_interval = 100;    // steps between checks (and always at the end)
 };
 
 struct SimulationSetup {
   std::vector<Material> materials;
   std::vector<Interaction> interactions;
-  Particles particles;  // initial state (use Particles::add)
+  Particles particles; // initial state (use Particles::add)
   std::vector<Wall> walls;
   Vec3 gravity{0.0, 0.0, -9.81};
   Domain domain;
   TimeStepOptions time_step;
   NeighborOptions neighbor;
   FailureOptions failure;
-  int threads = 0;  // 0 = all cores (OMP default)
+  int threads = 0; // 0 = all cores (OMP default)
 };
 
 /// The time step measured against the two limits.
 struct TimeStepReport {
   double dt = 0.0;
-  double rayleigh_time = 0.0;  // T_R = pi r sqrt(rho/G) / (0.1631 nu + 0.8766), smallest particle
-  double contact_time = 0.0;   // shortest Hertz contact at the reference speed
+  double rayleigh_time = 0.0; // T_R = pi r sqrt(rho/G) / (0.1631 nu + 0.8766), smallest particle
+  double contact_time = 0.0;  // shortest Hertz contact at the reference speed
   double reference_speed = 0.0;
   double rayleigh_fraction = 0.0;
   double contact_fraction = 0.0;
   bool ok = true;
-  std::string problem;  // why it is refused, when !ok
+  std::string problem; // why it is refused, when !ok
 };
 
 enum class RunStatus { completed, nan, blowup, lost_particles };
 const char* to_string(RunStatus s);
 
 struct Energies {
-  double kinetic = 0.0;     // sum (1/2) m v^2 [J]
-  double rotational = 0.0;  // sum (1/2) I w^2 [J]
-  double elastic = 0.0;     // stored in contact springs [J]
-  double potential = 0.0;   // gravitational, -sum m g . x [J]
+  double kinetic = 0.0;    // sum (1/2) m v^2 [J]
+  double rotational = 0.0; // sum (1/2) I w^2 [J]
+  double elastic = 0.0;    // stored in contact springs [J]
+  double potential = 0.0;  // gravitational, -sum m g . x [J]
   double total() const { return kinetic + rotational + elastic + potential; }
 };
 

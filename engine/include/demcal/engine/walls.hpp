@@ -44,9 +44,9 @@ struct WallGeometry {
 
 /// The nearest point of a wall to a sphere centre.
 struct WallContact {
-  double delta;  // overlap r - distance [m]; contact when > 0
-  Vec3 n;        // unit normal from the sphere centre towards the wall
-  Vec3 point;    // contact point on the wall surface
+  double delta; // overlap r - distance [m]; contact when > 0
+  Vec3 n;       // unit normal from the sphere centre towards the wall
+  Vec3 point;   // contact point on the wall surface
 };
 
 struct Wall {
@@ -54,7 +54,7 @@ struct Wall {
   int material = 0;
   WallGeometry geometry;
   Motion motion;
-  Vec3 torque_point{};     // torque reported about this point (moves with the wall's translation)
+  Vec3 torque_point{}; // torque reported about this point (moves with the wall's translation)
   Vec3 torque_axis{0, 0, 1};
 
   // Current configuration, updated by place(t).

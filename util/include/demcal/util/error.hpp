@@ -2,7 +2,8 @@
 // Error kinds shared by every module (DEVELOPERS.md, "Errors by kind").
 //  - InputError: the user gave something invalid. Raised before any work starts; the CLI maps it to
 //    exit status 2. The message names the file, the JSON path and the allowed range.
-//  - InvariantError: a programming error inside demcal (a broken invariant), never the user's fault.
+//  - InvariantError: a programming error inside demcal (a broken invariant), never the user's
+//  fault.
 // Numerical failures of a run (NaN, blow-up, lost particles) are *not* exceptions: they are a run
 // status with a reason, recorded by whoever ran it.
 #include <stdexcept>

@@ -22,7 +22,9 @@ struct Range {
   bool lo_open = false;
   bool hi_open = false;
   static Range positive() { return {0.0, std::numeric_limits<double>::infinity(), true, false}; }
-  static Range non_negative() { return {0.0, std::numeric_limits<double>::infinity(), false, false}; }
+  static Range non_negative() {
+    return {0.0, std::numeric_limits<double>::infinity(), false, false};
+  }
   static Range closed(double a, double b) { return {a, b, false, false}; }
   static Range any() { return {}; }
   bool contains(double v) const;
@@ -48,9 +50,9 @@ public:
   void allow_keys(std::initializer_list<const char*> keys) const;
   void require_object() const;
 
-  JsonNode child(const std::string& key) const;  // must exist
-  JsonNode at(std::size_t i) const;               // array element
-  std::size_t size() const;                       // array length (requires an array)
+  JsonNode child(const std::string& key) const; // must exist
+  JsonNode at(std::size_t i) const;             // array element
+  std::size_t size() const;                     // array length (requires an array)
   std::vector<JsonNode> array(const std::string& key, std::size_t min_len = 0) const;
 
   double number(const std::string& key, Range r) const;

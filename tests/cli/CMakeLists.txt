@@ -1,0 +1,42 @@
+# The demcal executable end to end: outputs of a real scenario, and rejection of bad input with
+# exit status 2 and a message naming the JSON path.
+set(EXPECT ${CMAKE_CURRENT_SOURCE_DIR}/expect.sh)
+set(BAD ${CMAKE_CURRENT_SOURCE_DIR}/bad)
+set(DEMCAL $<TARGET_FILE:demcal>)
+function(demcal_cli_test name status pattern)
+  add_test(NAME cli:${name} COMMAND ${EXPECT} ${status} ${pattern} ${ARGN})
+  set_tests_properties(cli:${name} PROPERTIES LABELS integration)
+endfunction()
+
+demcal_cli_test(simulate_test1 0 "completed after 3000 steps"
+  ${DEMCAL} simulate --scenario ${CMAKE_SOURCE_DIR}/examples/chung_ooi/test1_two_spheres.json
+  --out ${CMAKE_BINARY_DIR}/cli_out/test1)
+add_test(NAME cli:simulate_outputs COMMAND bash -c
+  "head -1 particles.csv | grep -qx 't,id,x,y,z,vx,vy,vz,wx,wy,wz' && [ $(wc -l < particles.csv) -eq 6003 ] && grep -q '\"status\": \"completed\"' summary.json && grep -q '\"wall_time\"' summary.json"
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/cli_out/test1)
+set_tests_properties(cli:simulate_outputs PROPERTIES LABELS integration DEPENDS cli:simulate_test1)
+demcal_cli_test(simulate_geometry_csv 0 "completed"
+  ${DEMCAL} simulate --scenario ${CMAKE_SOURCE_DIR}/examples/chung_ooi/test2_sphere_plane.json
+  --out ${CMAKE_BINARY_DIR}/cli_out/test2)
+add_test(NAME cli:geometry_header COMMAND bash -c "head -1 geometry_plane.csv | grep -qx 't,fx,fy,fz,tx,ty,tz'"
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/cli_out/test2)
+set_tests_properties(cli:geometry_header PROPERTIES LABELS integration DEPENDS cli:simulate_geometry_csv)
+
+demcal_cli_test(bad_wrong_type 2 "wrong_type.json: /particles/0/radius: expected a number"
+  ${DEMCAL} simulate --scenario ${BAD}/wrong_type.json --out ${CMAKE_BINARY_DIR}/cli_out/bad)
+demcal_cli_test(bad_missing_key 2 "missing_key.json: /materials/0: missing required key \"density\""
+  ${DEMCAL} simulate --scenario ${BAD}/missing_key.json --out ${CMAKE_BINARY_DIR}/cli_out/bad)
+demcal_cli_test(bad_negative_radius 2 "/particles/0/radius: value -0.1 out of range. allowed: > 0"
+  ${DEMCAL} simulate --scenario ${BAD}/negative_radius.json --out ${CMAKE_BINARY_DIR}/cli_out/bad)
+demcal_cli_test(bad_restitution 2 "/interactions/0/restitution: value 1.5 out of range. allowed: \\[0, 1\\]"
+  ${DEMCAL} simulate --scenario ${BAD}/restitution_above_one.json --out ${CMAKE_BINARY_DIR}/cli_out/bad)
+demcal_cli_test(bad_time_step 2 "/time_step: time step 0.0001 s is .* of the Rayleigh time .* allowed <= 0.3"
+  ${DEMCAL} simulate --scenario ${BAD}/time_step_too_large.json --out ${CMAKE_BINARY_DIR}/cli_out/bad)
+demcal_cli_test(bad_unknown_key 2 "/durration: unknown key"
+  ${DEMCAL} simulate --scenario ${BAD}/unknown_key.json --out ${CMAKE_BINARY_DIR}/cli_out/bad)
+demcal_cli_test(bad_not_json 2 "not_json.json: invalid JSON"
+  ${DEMCAL} simulate --scenario ${BAD}/not_json.json --out ${CMAKE_BINARY_DIR}/cli_out/bad)
+demcal_cli_test(bad_missing_file 2 "nope.json: cannot open file"
+  ${DEMCAL} simulate --scenario ${BAD}/nope.json --out ${CMAKE_BINARY_DIR}/cli_out/bad)
+demcal_cli_test(bad_flag 2 "unknown or unexpected argument \"--scenaro\""
+  ${DEMCAL} simulate --scenaro x.json)
