@@ -12,7 +12,7 @@ namespace demcal::engine {
 namespace {
 
 template <class... Laws> struct LawList {};
-using RegisteredLaws = LawList<HertzMindlin>;
+using RegisteredLaws = LawList<HertzMindlin, Eepa>;
 
 template <class... Laws> std::vector<std::string> names(LawList<Laws...>) {
   return {Laws::name...};

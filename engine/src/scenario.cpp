@@ -1,6 +1,7 @@
 #include "demcal/engine/scenario.hpp"
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <unordered_map>
 
@@ -93,11 +94,41 @@ void read_materials(const JsonNode& root, SimulationSetup& st, Names& names) {
   }
 }
 
+/// EEPA parameters (docs/physics.md); only an "eepa" interaction may carry them.
+void read_eepa(const JsonNode& n, Interaction& in) {
+  const char* keys[] = {"plasticity_ratio", "overlap_exponent", "adhesion_exponent",
+                        "pull_off_force", "surface_energy", "adhesion_stiffness",
+                        "tangential_stiffness_ratio", "loading_stiffness"};
+  if (in.model != Eepa::name) {
+    for (const char* k : keys)
+      if (n.has(k)) n.child(k).fail(std::string("\"") + k + "\" is an EEPA parameter; set \"model\": \"eepa\"");
+    return;
+  }
+  EepaParameters& e = in.eepa;
+  e.plasticity_ratio = n.number("plasticity_ratio", {0.0, 1.0, false, true}, e.plasticity_ratio);
+  e.overlap_exponent = n.number("overlap_exponent", {1.0, 10.0, false, false}, e.overlap_exponent);
+  e.adhesion_exponent = n.number("adhesion_exponent", {1.0, 20.0, false, false}, e.adhesion_exponent);
+  e.pull_off_force = n.number("pull_off_force", {-std::numeric_limits<double>::infinity(), 0.0, false, false}, e.pull_off_force);
+  e.surface_energy = n.number("surface_energy", Range::non_negative(), e.surface_energy);
+  e.adhesion_stiffness = n.number("adhesion_stiffness", Range::non_negative(), -1.0);
+  e.tangential_stiffness_ratio =
+      n.number("tangential_stiffness_ratio", {0.0, 10.0, true, false}, e.tangential_stiffness_ratio);
+  e.loading_stiffness = n.number("loading_stiffness", Range::positive(), -1.0);
+  if (e.overlap_exponent != 1.5 && e.loading_stiffness < 0.0)
+    n.fail("\"loading_stiffness\" k1 [N/m^n] is required when \"overlap_exponent\" is not 1.5 "
+           "(k1 = (4/3) E* sqrt(R*) holds for n = 3/2 only)");
+  if (n.has("adhesion_stiffness") && n.has("surface_energy"))
+    n.fail("give \"adhesion_stiffness\" or \"surface_energy\", not both");
+}
+
 void read_interactions(const JsonNode& root, SimulationSetup& st, const Names& names) {
   if (!root.has("interactions")) return;
   std::vector<std::string> laws = contact_law_names();
   for (const JsonNode& n : root.array("interactions")) {
-    n.allow_keys({"materials", "model", "restitution", "friction", "rolling_friction"});
+    n.allow_keys({"materials", "model", "restitution", "friction", "rolling_friction",
+                  "plasticity_ratio", "overlap_exponent", "adhesion_exponent", "pull_off_force",
+                  "surface_energy", "adhesion_stiffness", "tangential_stiffness_ratio",
+                  "loading_stiffness"});
     const JsonNode mats = n.child("materials");
     if (!mats.raw().is_array() || mats.size() != 2)
       mats.fail("expected [\"material_a\", \"material_b\"]");
@@ -123,6 +154,7 @@ void read_interactions(const JsonNode& root, SimulationSetup& st, const Names& n
     in.restitution = n.number("restitution", Range::closed(0.0, 1.0));
     in.friction = n.number("friction", Range::non_negative(), 0.0);
     in.rolling_friction = n.number("rolling_friction", Range::non_negative(), 0.0);
+    read_eepa(n, in);
     st.interactions.push_back(in);
   }
 }

@@ -128,6 +128,196 @@ struct HertzMindlin {
   }
 };
 
+/// x^p with the common exponents of the EEPA evaluated without std::pow (hot loop).
+inline double power(double x, double p) {
+  if (p == 1.5) return x * std::sqrt(x);
+  if (p == 1.0) return x;
+  if (p == 2.0) return x * x;
+  if (p == 5.0) {
+    const double x2 = x * x;
+    return x2 * x2 * x;
+  }
+  return std::pow(x, p);
+}
+
+/// Edinburgh Elasto-Plastic Adhesion model (EEPA; Thakur et al. 2014; seed Eqs. 4-15 with the
+/// corrections of NOTES.md section 2). Normal force f_n = f_hys + f_nd, overlap delta, with
+///   loading            f_hys = f0 + k1 delta^n                 while delta >= delta_max
+///   unloading/reload   f_hys = f0 + k2 (delta^n - delta_p^n)   while k2 (...) > -k_adh delta^x
+///   adhesive           f_hys = f0 - k_adh delta^x              otherwise
+/// k1 = (4/3) E* sqrt(R*) [N/m^1.5] for n = 3/2 (or `loading_stiffness` given directly),
+/// k2 = k1/(1 - lambda_p), plastic overlap delta_p^n = lambda_p delta_max^n (i.e. delta_p =
+/// lambda_p^(1/n) delta_max), f0 <= 0 a constant pull-off acting from first contact [N].
+/// Adhesion stiffness (a [choice], NOTES.md section 2): unless k_adh is given directly, it is chosen
+/// so that the unloading line from delta_p meets the adhesive branch exactly at the maximum adhesive
+/// force f_min = -(3/2) pi Delta_gamma a, with the contact patch radius of the plastic dent
+/// a = sqrt(R* delta_p): the meeting overlap is delta*^n = delta_p^n + f_min/k2 and
+/// k_adh = -f_min / delta*^x. If |f_min| > k2 delta_p^n the unloading line reaches delta = 0 first
+/// and there is no adhesive branch for that contact. k_adh is recomputed whenever delta_max grows.
+/// Damping (dimensionally consistent, NOTES.md section 2): f_nd = beta' sqrt(m* S_n) v_n with S_n
+/// the tangent stiffness d f_hys / d delta of the branch in use: n k1 delta^(n-1) loading,
+/// n k2 delta^(n-1) unloading/reloading, x k_adh delta^(x-1) adhesive. It vanishes with the overlap
+/// (n, x > 1), which keeps a cohesive bed from gaining energy, and it vanishes where the spring
+/// carries no load (below delta_p without adhesion): a dashpot acting there would hold separating
+/// particles in a force-free dead zone of width delta_p. Tangential spring: stiffness S_t = K_tm n k1 delta^(n-1) (= K_tm times the loading tangent
+/// stiffness), dashpot beta' sqrt(m* S_t), Coulomb limit of seed Eq. 13:
+/// |f_t| <= mu max(f_n + k_adh delta^x - f0, 0). The same load max(f_n + k_adh delta^x - f0, 0)
+/// scales rolling resistance. With lambda_p = 0, f0 = 0 and no adhesion the law is Hertz, with its
+/// restitution. Note that e sets the dashpot only: with lambda_p > 0 the plastic branch dissipates
+/// too, so the rebound is below e (about 0.11 at e = 0.5, lambda_p = 0.9).
+struct Eepa {
+  static constexpr const char* name = "eepa";
+
+  struct Params {
+    double k1_coef;     // (4/3) E* [Pa], or k1 itself when k1_fixed
+    bool k1_fixed;
+    double k2_over_k1;  // 1/(1 - lambda_p)
+    double lambda_p;
+    double n, x;
+    double f0;
+    double fmin_coef;   // -(3/2) pi Delta_gamma [N/m]
+    double kadh_fixed;  // < 0: derive from the surface energy
+    double ktm;
+    double damp;
+    double mu, mu_r;
+    double estar;
+  };
+
+  struct History {
+    Vec3 xi;                // tangential spring displacement [m]
+    double delta_max = 0.0; // largest overlap so far [m]
+    double kadh = 0.0;      // adhesion stiffness for this delta_max; < 0: no adhesive branch
+    void flip() { xi = -xi; }
+    bool active() const { return delta_max > 0.0; }
+  };
+
+  static Params make(const Material& a, const Material& b, const Interaction& in) {
+    const EepaParameters& e = in.eepa;
+    const double es = effective_youngs(a, b);
+    return {e.loading_stiffness > 0.0 ? e.loading_stiffness : 4.0 / 3.0 * es,
+            e.loading_stiffness > 0.0,
+            1.0 / (1.0 - e.plasticity_ratio),
+            e.plasticity_ratio,
+            e.overlap_exponent,
+            e.adhesion_exponent,
+            e.pull_off_force,
+            -1.5 * std::numbers::pi * e.surface_energy,
+            e.adhesion_stiffness,
+            e.tangential_stiffness_ratio,
+            dashpot_factor(in.restitution),
+            in.friction,
+            in.rolling_friction,
+            es};
+  }
+
+  static double k1(const Params& p, double Rstar) {
+    return p.k1_fixed ? p.k1_coef : p.k1_coef * std::sqrt(Rstar);
+  }
+
+  /// Adhesion stiffness for a plastic overlap (see the struct comment); -1 when the unloading line
+  /// reaches zero overlap before the adhesive branch.
+  static double adhesion_stiffness(const Params& p, double Rstar, double k2, double dpn) {
+    if (p.kadh_fixed >= 0.0) return p.kadh_fixed;
+    const double dp = std::pow(dpn, 1.0 / p.n);
+    const double fmin = p.fmin_coef * std::sqrt(Rstar * dp);
+    const double s = dpn + fmin / k2;  // delta*^n
+    if (!(s > 0.0)) return -1.0;
+    return fmin == 0.0 ? 0.0 : -fmin / std::pow(s, p.x / p.n);
+  }
+
+  /// Hysteretic force f_hys (without damping), its branch tangent stiffness and the adhesive
+  /// term k_adh delta^x, for an overlap and history (delta_max updated by the caller).
+  struct Spring {
+    double f_hys, stiffness, adhesive;
+  };
+  static Spring spring(const Params& p, double delta, double Rstar, bool loading, const History& h) {
+    const double k1v = k1(p, Rstar);
+    const double dn = power(delta, p.n);
+    const double tangent = p.n * dn / delta;  // n delta^(n-1)
+    if (loading) return {p.f0 + k1v * dn, k1v * tangent, h.kadh > 0.0 ? h.kadh * power(delta, p.x) : 0.0};
+    const double k2 = k1v * p.k2_over_k1;
+    const double fu = k2 * (dn - p.lambda_p * power(h.delta_max, p.n));
+    if (h.kadh < 0.0) return {p.f0 + fu, k2 * tangent, 0.0};
+    const double fa = h.kadh * power(delta, p.x);
+    if (fu > -fa) return {p.f0 + fu, k2 * tangent, fa};
+    return {p.f0 - fa, p.x * fa / delta, fa};
+  }
+
+  static ContactForce eval(const Params& p, const ContactKinematics& c, History& h) {
+    const bool loading = c.delta >= h.delta_max;
+    if (loading) {
+      h.delta_max = c.delta;
+      const double k2 = k1(p, c.Rstar) * p.k2_over_k1;
+      h.kadh = adhesion_stiffness(p, c.Rstar, k2, p.lambda_p * power(c.delta, p.n));
+    }
+    const Spring sp = spring(p, c.delta, c.Rstar, loading, h);
+    const double vn = dot(c.vrel, c.n);
+    const double fn = sp.f_hys + p.damp * std::sqrt(c.mstar * sp.stiffness) * vn;
+    const Vec3 vt = c.vrel - c.n * vn;
+
+    Vec3 xi = h.xi;
+    const double xi2 = norm2(xi);
+    if (xi2 > 0.0) {
+      xi -= c.n * dot(xi, c.n);
+      const double l2 = norm2(xi);
+      if (l2 > 0.0) xi *= std::sqrt(xi2 / l2);
+    }
+    xi += vt * c.dt;
+    const double st = p.ktm * p.n * k1(p, c.Rstar) * power(c.delta, p.n) / c.delta;
+    const double ct = p.damp * std::sqrt(c.mstar * st);
+    Vec3 ft = -(xi * st) - vt * ct;
+    double load = fn + sp.adhesive - p.f0;
+    if (load < 0.0) load = 0.0;
+    const double ft_max = p.mu * load;
+    const double ft2 = norm2(ft);
+    if (ft2 > ft_max * ft_max) {
+      ft = ft2 > 0.0 ? ft * (ft_max / std::sqrt(ft2)) : Vec3{};
+      xi = st > 0.0 ? -(ft + vt * ct) * (1.0 / st) : Vec3{};
+    }
+    h.xi = xi;
+    return {ft - c.n * fn, load};
+  }
+
+  /// Energy the contact returns on separating along its current unloading path, pull-off work
+  /// included [J]: integral over [0, delta] of f_hys(s) ds with the history frozen, plus the
+  /// tangential spring (1/2) S_t |xi|^2. In closed form, with delta* the overlap where the
+  /// unloading line k2 (s^n - delta_p^n) meets the adhesive branch -k_adh s^x (found by bisection;
+  /// diagnostic only, not in the hot loop):
+  ///   f0 delta - k_adh min(delta, delta*)^(x+1)/(x+1)
+  ///   + k2 [(delta^(n+1) - delta*^(n+1))/(n+1) - delta_p^n (delta - delta*)]   for delta > delta*.
+  static double elastic_energy(const Params& p, double delta, double Rstar, const History& h) {
+    if (delta <= 0.0) return 0.0;
+    const double k1v = k1(p, Rstar), k2 = k1v * p.k2_over_k1;
+    const double dpn = p.lambda_p * power(h.delta_max, p.n);
+    const double kadh = h.kadh > 0.0 ? h.kadh : 0.0;
+    // delta*: root of g(s) = k2 (s^n - dpn) + k_adh s^x on [0, delta_p] (g(0) <= 0 <= g(delta_p)).
+    double lo = 0.0, hi = std::pow(dpn, 1.0 / p.n);
+    if (h.kadh < 0.0) {
+      hi = 0.0;  // no adhesive branch: the unloading line runs down to zero overlap
+    } else {
+      for (int it = 0; it < 200 && hi - lo > 1e-15 * (hi + 1e-300); ++it) {
+        const double mid = 0.5 * (lo + hi);
+        (k2 * (power(mid, p.n) - dpn) + kadh * power(mid, p.x) < 0.0 ? lo : hi) = mid;
+      }
+    }
+    const double dstar = hi;
+    const double below = std::min(delta, dstar);
+    double e = p.f0 * delta - kadh * power(below, p.x) * below / (p.x + 1.0);
+    if (delta > dstar)
+      e += k2 * ((power(delta, p.n) * delta - power(dstar, p.n) * dstar) / (p.n + 1.0) -
+                 dpn * (delta - dstar));
+    const double st = p.ktm * p.n * k1v * power(delta, p.n) / delta;
+    return e + 0.5 * st * norm2(h.xi);
+  }
+
+  /// Shortest contact time: the Hertz contact time with the unloading stiffness k2 = k1/(1 -
+  /// lambda_p) (t_c scales as E*^(-2/5)), since k2 sets the stable step (NOTES.md section 2).
+  static double contact_time(const Params& p, double Rstar, double mstar, double speed) {
+    const double estiff = (p.k1_fixed ? p.k1_coef / std::sqrt(Rstar) * 0.75 : p.estar) * p.k2_over_k1;
+    return 2.868 * std::pow(mstar * mstar / (Rstar * estiff * estiff * speed), 0.2);
+  }
+};
+
 /// Rolling resistance, constant directional torque (EDEM type A / LIGGGHTS `cdt`):
 ///   M_r = -mu_r max(F_n, 0) R* w_rel/|w_rel|,  w_rel = w_i - w_j, applied +M_r to i, -M_r to j.
 /// R* is the effective radius (LIGGGHTS' convention; r_i at a wall).

@@ -27,6 +27,19 @@ struct Material {
   double shear_compliance() const { return rigid ? 0.0 : (2.0 - poisson_ratio) / shear_modulus; }
 };
 
+/// Parameters of the EEPA contact law (Thakur et al. 2014; contact_laws.hpp), used when
+/// Interaction::model is "eepa". Defaults: the seed's Table 5.
+struct EepaParameters {
+  double plasticity_ratio = 0.9;         // lambda_p in [0, 1)
+  double overlap_exponent = 1.5;         // n >= 1
+  double adhesion_exponent = 5.0;        // x >= 1
+  double pull_off_force = 0.0;           // f0 [N], <= 0 (attractive)
+  double surface_energy = 0.0;           // Delta gamma [J/m^2], >= 0
+  double adhesion_stiffness = -1.0;      // k_adh [N/m^x] given directly; < 0: from surface_energy
+  double tangential_stiffness_ratio = 2.0 / 7.0;  // K_tm
+  double loading_stiffness = -1.0;       // k1 [N/m^n] given directly; < 0: (4/3) E* sqrt(R*), n = 3/2
+};
+
 /// Interaction of two materials. restitution e in [0, 1], friction mu >= 0 (Coulomb),
 /// rolling_friction mu_r >= 0 (dimensionless, constant directional torque), model: registered
 /// contact-law name (contact_laws.hpp).
@@ -36,6 +49,7 @@ struct Interaction {
   double restitution = 0.5;
   double friction = 0.5;
   double rolling_friction = 0.0;
+  EepaParameters eepa{};
 };
 
 /// Effective modulus 1/E* = (1 - nu_i^2)/E_i + (1 - nu_j^2)/E_j [Pa] (NOTES.md section 2, with the

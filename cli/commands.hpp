@@ -1,0 +1,23 @@
+#pragma once
+// The registration table of demcal subcommands (one entry per command, LAMMPS-style).
+#include <span>
+#include <string>
+
+#include "args.hpp"
+
+namespace demcal::cli {
+
+struct Command {
+  const char* name;
+  const char* summary;
+  int (*run)(Args& args);  // returns the exit status; throws InputError for bad input (exit 2)
+};
+
+std::span<const Command> commands();
+
+int cmd_simulate(Args& args);
+int cmd_design(Args& args);
+int cmd_runs(Args& args);
+int cmd_campaigns(Args& args);
+
+} // namespace demcal::cli
