@@ -62,17 +62,19 @@ public:
       }
     }
 
-    // 2. Gather per particle in a fixed order, add walls and gravity; wall reactions summed per
-    //    fixed-size block.
-    const std::size_t nw = s.walls.size();
+    // 2. Gather per particle in a fixed order, add walls, meshes and gravity; wall and mesh
+    //    reactions summed per fixed-size block.
+    const std::size_t nw = s.walls.size(), nmesh = s.meshes.size(), ns = nw + nmesh;
     const std::size_t nblocks = (n + kBlock - 1) / kBlock;
-    s.block_sums.assign(nblocks * nw, WallSums{});
+    s.block_sums.assign(nblocks * ns, WallSums{});
     WH* wh = wh_.data();
+    MeshSlot* mh = mh_.data();
     const Vec3 g = s.gravity;
 #pragma omp parallel for schedule(static)
     for (std::size_t b = 0; b < nblocks; ++b) {
-      WallSums* sums = s.block_sums.data() + b * nw;
+      WallSums* sums = s.block_sums.data() + b * ns;
       const std::size_t end = std::min(n, (b + 1) * kBlock);
+      MeshContact found[kMeshSlots];
       for (std::size_t i = b * kBlock; i < end; ++i) {
         Vec3 f = g * p.m[i], t{};
         for (std::uint32_t k = L.offset[i]; k < L.offset[i + 1]; ++k) {
@@ -84,44 +86,90 @@ public:
           f -= e.f;
           t += e.tj;
         }
+        const double ri = p.r[i];
+        const std::size_t mrow = static_cast<std::size_t>(p.material[i]) * nm_;
+        // One wall-type contact (analytic or mesh) on sphere i; adds the reaction to sums[slot].
+        auto contact = [&](double delta, const Vec3& nrm, const Vec3& point, const Vec3& v_surf,
+                           const Vec3& w_wall, int material, const Vec3& tpoint, WH& h,
+                           WallSums& sum) {
+          const double rc = ri - 0.5 * delta;
+          const Vec3 vrel = p.v[i] + cross(p.w[i] * rc, nrm) - v_surf;
+          const ContactKinematics c{delta, nrm, vrel, ri, p.m[i], dt};
+          const WP& prm = wp_[mrow + static_cast<std::size_t>(material)];
+          const ContactForce cf = WallLaw::eval(prm, c, h);
+          const Vec3 mr =
+              rolling_torque(prm.mu_r, cf.fn, ri, p.w[i] - w_wall, 1.0 / p.inv_i[i], dt);
+          f += cf.f;
+          t += cross(nrm, cf.f) * rc + mr;
+          sum.f -= cf.f;
+          sum.t += cross(point - tpoint, -cf.f) - mr;
+        };
         for (std::size_t w = 0; w < nw; ++w) {
           const Wall& wall = s.walls[w];
           WH& h = wh[w * n + i];
-          const WallContact wc = wall.closest(p.x[i], p.r[i]);
+          const WallContact wc = wall.closest(p.x[i], ri);
           if (!(wc.delta > 0.0)) {
             h = WH{};
             continue;
           }
-          const double rc = p.r[i] - 0.5 * wc.delta;
-          const Vec3 vrel = p.v[i] + cross(p.w[i] * rc, wc.n) - wall.surface_velocity(wc.point);
-          const ContactKinematics c{wc.delta, wc.n, vrel, p.r[i], p.m[i], dt};
-          const WP& prm = wp_[static_cast<std::size_t>(p.material[i]) * nm_ +
-                              static_cast<std::size_t>(wall.material)];
-          const ContactForce cf = WallLaw::eval(prm, c, h);
-          const Vec3 mr = rolling_torque(prm.mu_r, cf.fn, p.r[i], p.w[i] - wall.angular_velocity(),
-                                         1.0 / p.inv_i[i], dt);
-          f += cf.f;
-          t += cross(wc.n, cf.f) * rc + mr;
-          sums[w].f -= cf.f;
-          sums[w].t += cross(wc.point - wall.current_torque_point, -cf.f) - mr;
+          contact(wc.delta, wc.n, wc.point, wall.surface_velocity(wc.point),
+                  wall.angular_velocity(), wall.material, wall.current_torque_point, h, sums[w]);
+        }
+        for (std::size_t q = 0; q < nmesh; ++q) {
+          const MeshWall& mw = s.meshes[q];
+          MeshSlot* slots = mh + (q * n + i) * kMeshSlots;
+          const std::size_t nc = std::min(
+              mw.grid->contacts(mw.pose.to_body(p.x[i]), ri, found, kMeshSlots), kMeshSlots);
+          // Histories follow their feature; a contact that slid onto a neighbouring feature (the
+          // next triangle, or the shared edge) inherits the spring of the one it came from.
+          MeshSlot next[kMeshSlots];
+          bool used[kMeshSlots] = {false, false, false, false};
+          for (std::size_t c = 0; c < nc; ++c) {
+            next[c] = {found[c].feature_id, WH{}};
+            int match = -1;
+            for (std::size_t o = 0; o < kMeshSlots && match < 0; ++o)
+              if (!used[o] && slots[o].feature == found[c].feature_id) match = static_cast<int>(o);
+            for (std::size_t o = 0; o < kMeshSlots && match < 0; ++o)
+              if (!used[o] && slots[o].feature != kNoFeature &&
+                  mw.grid->mesh().features_touch(slots[o].feature, found[c].feature_id))
+                match = static_cast<int>(o);
+            if (match >= 0) {
+              used[match] = true;
+              next[c].h = slots[match].h;
+            }
+          }
+          for (std::size_t c = 0; c < nc; ++c) {
+            const MeshContact wc = mw.pose.to_world(found[c]);
+            contact(wc.delta, wc.n, wc.point, mw.pose.surface_velocity(wc.point),
+                    mw.pose.angular_velocity(), mw.material, mw.current_torque_point, next[c].h,
+                    sums[nw + q]);
+          }
+          for (std::size_t c = 0; c < kMeshSlots; ++c)
+            slots[c] = c < nc ? next[c] : MeshSlot{};
         }
         p.f[i] = f;
         p.t[i] = t;
       }
     }
-    for (std::size_t w = 0; w < nw; ++w) {
+    for (std::size_t w = 0; w < ns; ++w) {
       Vec3 f{}, t{};
       for (std::size_t b = 0; b < nblocks; ++b) {
-        f += s.block_sums[b * nw + w].f;
-        t += s.block_sums[b * nw + w].t;
+        f += s.block_sums[b * ns + w].f;
+        t += s.block_sums[b * ns + w].t;
       }
-      s.walls[w].force = f;
-      s.walls[w].torque = t;
+      if (w < nw) {
+        s.walls[w].force = f;
+        s.walls[w].torque = t;
+      } else {
+        s.meshes[w - nw].force = f;
+        s.meshes[w - nw].torque = t;
+      }
     }
   }
 
   void remap(const NeighborList& old_list, const NeighborList& new_list,
-             const std::vector<std::uint32_t>& order, std::size_t n_walls) override {
+             const std::vector<std::uint32_t>& order, std::size_t n_walls,
+             std::size_t n_meshes) override {
     const std::size_t n = order.size();
     std::vector<PH> fresh(new_list.pairs());
     if (!ph_.empty()) {
@@ -147,6 +195,13 @@ public:
         for (std::size_t a = 0; a < n; ++a)
           wfresh[w * n + a] = wh_[w * n + order[a]];
     wh_.swap(wfresh);
+    std::vector<MeshSlot> mfresh(n_meshes * n * kMeshSlots);
+    if (mh_.size() == mfresh.size())
+      for (std::size_t q = 0; q < n_meshes; ++q)
+        for (std::size_t a = 0; a < n; ++a)
+          for (std::size_t c = 0; c < kMeshSlots; ++c)
+            mfresh[(q * n + a) * kMeshSlots + c] = mh_[(q * n + order[a]) * kMeshSlots + c];
+    mh_.swap(mfresh);
   }
 
   double elastic_energy(const EngineState& s) const override {
@@ -169,6 +224,21 @@ public:
                             static_cast<std::size_t>(s.walls[w].material)];
         e += WallLaw::elastic_energy(prm, wc.delta, p.r[i], wh_[w * p.size() + i]);
       }
+      for (std::size_t q = 0; q < s.meshes.size(); ++q) {
+        const MeshWall& mw = s.meshes[q];
+        MeshContact found[kMeshSlots];
+        const std::size_t nc = std::min(
+            mw.grid->contacts(mw.pose.to_body(p.x[i]), p.r[i], found, kMeshSlots), kMeshSlots);
+        const WP& prm = wp_[static_cast<std::size_t>(p.material[i]) * nm_ +
+                            static_cast<std::size_t>(mw.material)];
+        for (std::size_t c = 0; c < nc; ++c) {
+          const MeshSlot* slots = mh_.data() + (q * p.size() + i) * kMeshSlots;
+          WH h{};
+          for (std::size_t o = 0; o < kMeshSlots; ++o)
+            if (slots[o].feature == found[c].feature_id) h = slots[o].h;
+          e += WallLaw::elastic_energy(prm, found[c].delta, p.r[i], h);
+        }
+      }
     }
     return e;
   }
@@ -179,6 +249,8 @@ public:
       c += h.active() ? 1 : 0;
     for (const WH& h : wh_)
       c += h.active() ? 1 : 0;
+    for (const MeshSlot& m : mh_)
+      c += m.feature != kNoFeature ? 1 : 0;
     return c;
   }
 
@@ -201,11 +273,15 @@ public:
         const double ms = mmin[a] * mmin[b] / (mmin[a] + mmin[b]);
         tc = std::min(tc, PairLaw::contact_time(pp_[a * nm_ + b], rs, ms, speed));
       }
-      for (const Wall& w : s.walls) {
-        const auto wm = static_cast<std::size_t>(w.material);
+      auto wall_time = [&](int material) {
+        const auto wm = static_cast<std::size_t>(material);
         if (wall_defined(a, wm))
           tc = std::min(tc, WallLaw::contact_time(wp_[a * nm_ + wm], rmin[a], mmin[a], speed));
-      }
+      };
+      for (const Wall& w : s.walls)
+        wall_time(w.material);
+      for (const MeshWall& w : s.meshes)
+        wall_time(w.material);
     }
     return tc;
   }
@@ -229,6 +305,11 @@ private:
   std::vector<bool> pp_def_, wall_def_;
   std::vector<PH> ph_; // aligned with the neighbour list
   std::vector<WH> wh_; // walls x particles
+  struct MeshSlot {
+    std::uint64_t feature = kNoFeature;
+    WH h{};
+  };
+  std::vector<MeshSlot> mh_; // meshes x particles x kMeshSlots
 };
 
 } // namespace demcal::engine

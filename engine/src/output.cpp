@@ -34,9 +34,12 @@ Recorder::Recorder(const std::string& dir, const Scenario& sc, double dt)
     ids_ = opt_.history == OutputOptions::Select::all ? sc.setup.particles.id : opt_.history_ids;
     std::sort(ids_.begin(), ids_.end());
   }
-  if (opt_.geometry)
+  if (opt_.geometry) {
     for (const Wall& w : sc.setup.walls)
       walls_.emplace_back(open_csv(dir + "/geometry_" + w.name + ".csv", "t,fx,fy,fz,tx,ty,tz"));
+    for (const MeshWall& w : sc.setup.meshes)
+      walls_.emplace_back(open_csv(dir + "/geometry_" + w.name + ".csv", "t,fx,fy,fz,tx,ty,tz"));
+  }
   if (opt_.energy_steps > 0)
     energy_.reset(open_csv(dir + "/energy.csv", "t,kinetic,rotational,elastic,potential,total"));
 }
@@ -61,10 +64,12 @@ void Recorder::observe(const Simulation& sim) {
                      static_cast<long long>(id), x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z);
       }
     }
+    const std::size_t nw = sim.walls().size();
     for (std::size_t k = 0; k < walls_.size(); ++k) {
-      const Wall& w = sim.walls()[k];
-      std::fprintf(walls_[k].get(), "%s,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g\n", t.c_str(),
-                   w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z);
+      const Vec3& f = k < nw ? sim.walls()[k].force : sim.meshes()[k - nw].force;
+      const Vec3& tq = k < nw ? sim.walls()[k].torque : sim.meshes()[k - nw].torque;
+      std::fprintf(walls_[k].get(), "%s,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g\n", t.c_str(), f.x, f.y,
+                   f.z, tq.x, tq.y, tq.z);
     }
   }
   if (energy_ && step % opt_.energy_steps == 0) {
@@ -79,6 +84,13 @@ nlohmann::json summary_json(const Simulation& sim, const RunSummary& run) {
   nlohmann::json walls = nlohmann::json::array();
   for (const Wall& w : sim.walls())
     walls.push_back({{"name", w.name},
+                     {"force", {w.force.x, w.force.y, w.force.z}},
+                     {"torque", {w.torque.x, w.torque.y, w.torque.z}},
+                     {"axial_torque", w.axial_torque()}});
+  for (const MeshWall& w : sim.meshes())
+    walls.push_back({{"name", w.name},
+                     {"type", "mesh"},
+                     {"triangles", w.grid->mesh().faces.size()},
                      {"force", {w.force.x, w.force.y, w.force.z}},
                      {"torque", {w.torque.x, w.torque.y, w.torque.z}},
                      {"axial_torque", w.axial_torque()}});

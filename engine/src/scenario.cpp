@@ -96,23 +96,27 @@ void read_materials(const JsonNode& root, SimulationSetup& st, Names& names) {
 
 /// EEPA parameters (docs/physics.md); only an "eepa" interaction may carry them.
 void read_eepa(const JsonNode& n, Interaction& in) {
-  const char* keys[] = {"plasticity_ratio", "overlap_exponent", "adhesion_exponent",
-                        "pull_off_force", "surface_energy", "adhesion_stiffness",
-                        "tangential_stiffness_ratio", "loading_stiffness"};
+  const char* keys[] = {
+      "plasticity_ratio", "overlap_exponent",   "adhesion_exponent",          "pull_off_force",
+      "surface_energy",   "adhesion_stiffness", "tangential_stiffness_ratio", "loading_stiffness"};
   if (in.model != Eepa::name) {
     for (const char* k : keys)
-      if (n.has(k)) n.child(k).fail(std::string("\"") + k + "\" is an EEPA parameter; set \"model\": \"eepa\"");
+      if (n.has(k))
+        n.child(k).fail(std::string("\"") + k + "\" is an EEPA parameter; set \"model\": \"eepa\"");
     return;
   }
   EepaParameters& e = in.eepa;
   e.plasticity_ratio = n.number("plasticity_ratio", {0.0, 1.0, false, true}, e.plasticity_ratio);
   e.overlap_exponent = n.number("overlap_exponent", {1.0, 10.0, false, false}, e.overlap_exponent);
-  e.adhesion_exponent = n.number("adhesion_exponent", {1.0, 20.0, false, false}, e.adhesion_exponent);
-  e.pull_off_force = n.number("pull_off_force", {-std::numeric_limits<double>::infinity(), 0.0, false, false}, e.pull_off_force);
+  e.adhesion_exponent =
+      n.number("adhesion_exponent", {1.0, 20.0, false, false}, e.adhesion_exponent);
+  e.pull_off_force =
+      n.number("pull_off_force", {-std::numeric_limits<double>::infinity(), 0.0, false, false},
+               e.pull_off_force);
   e.surface_energy = n.number("surface_energy", Range::non_negative(), e.surface_energy);
   e.adhesion_stiffness = n.number("adhesion_stiffness", Range::non_negative(), -1.0);
-  e.tangential_stiffness_ratio =
-      n.number("tangential_stiffness_ratio", {0.0, 10.0, true, false}, e.tangential_stiffness_ratio);
+  e.tangential_stiffness_ratio = n.number("tangential_stiffness_ratio", {0.0, 10.0, true, false},
+                                          e.tangential_stiffness_ratio);
   e.loading_stiffness = n.number("loading_stiffness", Range::positive(), -1.0);
   if (e.overlap_exponent != 1.5 && e.loading_stiffness < 0.0)
     n.fail("\"loading_stiffness\" k1 [N/m^n] is required when \"overlap_exponent\" is not 1.5 "
@@ -277,20 +281,114 @@ void generate(const JsonNode& root, SimulationSetup& st, const Names& names, std
   }
 }
 
+Motion read_motion(const JsonNode& w, const Vec3& default_origin) {
+  Motion motion;
+  motion.origin = default_origin;
+  if (!w.has("motion")) return motion;
+  const JsonNode m = w.child("motion");
+  m.allow_keys({"velocity", "angular_velocity", "axis", "origin", "start", "end"});
+  motion.velocity = v3(m.vec3("velocity", {0, 0, 0}));
+  motion.angular_velocity = m.number("angular_velocity", Range::any(), 0.0);
+  motion.axis = unit(m, "axis", {0, 0, 1});
+  motion.origin = v3(m.vec3("origin", {default_origin.x, default_origin.y, default_origin.z}));
+  motion.start = m.number("start", Range::non_negative(), 0.0);
+  motion.end = m.number("end", {motion.start, 1e300, true, false}, 1e300);
+  return motion;
+}
+
+/// Geometry of a mesh wall: an STL file (path relative to the scenario file) or a procedural shape.
+TriangleMesh read_mesh_geometry(const JsonNode& w) {
+  if (w.has("stl") == w.has("shape"))
+    w.fail("a mesh wall needs exactly one of \"stl\" or \"shape\"");
+  if (w.has("stl")) {
+    std::string path = w.string("stl");
+    if (!path.empty() && path[0] != '/') {
+      const auto slash = w.file().find_last_of('/');
+      if (slash != std::string::npos) path = w.file().substr(0, slash + 1) + path;
+    }
+    StlOptions opt;
+    opt.scale = w.number("scale", Range::positive(), 1.0);
+    opt.flip = w.boolean("flip", false);
+    opt.side = w.choice("side", {"outside", "inside"}, "outside") == "inside" ? MeshSide::inside
+                                                                              : MeshSide::outside;
+    try {
+      return read_stl(path, opt);
+    } catch (const InputError& e) {
+      w.child("stl").fail(e.what());
+    }
+  }
+  for (const char* k : {"scale", "flip", "side"})
+    if (w.has(k)) w.child(k).fail(std::string("\"") + k + "\" applies to \"stl\" meshes only");
+  const JsonNode sh = w.child("shape");
+  const std::string type = sh.choice("type", {"rectangle", "disc", "cylinder", "box"}, "rectangle");
+  auto count = [&](const char* key, long long fallback) {
+    return static_cast<int>(sh.integer(key, 1, 100000, fallback));
+  };
+  if (type == "rectangle") {
+    sh.allow_keys({"type", "center", "normal", "u_direction", "size_u", "size_v", "nu", "nv"});
+    return make_rectangle(v3(sh.vec3("center")), unit(sh, "normal", {0, 0, 1}),
+                          unit(sh, "u_direction", {1, 0, 0}),
+                          sh.number("size_u", Range::positive()),
+                          sh.number("size_v", Range::positive()), count("nu", 1), count("nv", 1));
+  }
+  if (type == "disc") {
+    sh.allow_keys({"type", "center", "normal", "radius", "segments", "rings"});
+    return make_disc(v3(sh.vec3("center")), unit(sh, "normal", {0, 0, 1}),
+                     sh.number("radius", Range::positive()), count("segments", 64),
+                     count("rings", 4));
+  }
+  if (type == "cylinder") {
+    sh.allow_keys(
+        {"type", "center", "axis", "radius", "z_min", "z_max", "segments", "layers", "inward"});
+    const double z0 = sh.number("z_min", Range::any());
+    return make_cylinder_shell(v3(sh.vec3("center")), unit(sh, "axis", {0, 0, 1}),
+                               sh.number("radius", Range::positive()), z0,
+                               sh.number("z_max", {z0, 1e300, true, false}), count("segments", 96),
+                               count("layers", 8), sh.boolean("inward", true));
+  }
+  sh.allow_keys({"type", "min", "max", "inward", "divisions"});
+  return make_box(v3(sh.vec3("min")), v3(sh.vec3("max")), sh.boolean("inward", true),
+                  count("divisions", 1));
+}
+
 void read_walls(const JsonNode& root, SimulationSetup& st, const Names& names) {
   if (!root.has("walls")) return;
+  std::vector<std::string> seen;
   for (const JsonNode& w : root.array("walls")) {
-    w.allow_keys({"name", "type", "material", "point", "normal", "axis", "radius", "axial_min",
-                  "axial_max", "motion", "torque_point", "torque_axis"});
-    Wall wall;
-    wall.name = w.string("name");
-    if (!safe_name(wall.name))
+    const std::string type = w.choice("type", {"plane", "disc", "cylinder", "mesh"}, "plane");
+    if (type == "mesh")
+      w.allow_keys({"name", "type", "material", "stl", "scale", "flip", "side", "shape",
+                    "cell_size", "merge_angle", "motion", "torque_point", "torque_axis"});
+    else
+      w.allow_keys({"name", "type", "material", "point", "normal", "axis", "radius", "axial_min",
+                    "axial_max", "motion", "torque_point", "torque_axis"});
+    const std::string name = w.string("name");
+    if (!safe_name(name))
       w.child("name").fail("use letters, digits, '_' and '-' only (it names a file)");
-    for (const Wall& other : st.walls)
-      if (other.name == wall.name)
-        w.child("name").fail("duplicate wall name \"" + wall.name + "\"");
-    wall.material = names.get(w, "material");
-    const std::string type = w.choice("type", {"plane", "disc", "cylinder"}, "plane");
+    for (const std::string& other : seen)
+      if (other == name) w.child("name").fail("duplicate wall name \"" + name + "\"");
+    seen.push_back(name);
+    const int material = names.get(w, "material");
+
+    if (type == "mesh") {
+      MeshWall mw;
+      mw.name = name;
+      mw.material = material;
+      MeshContactOptions opt;
+      opt.merge_angle = w.number("merge_angle", Range::closed(0.0, 1.5), opt.merge_angle);
+      mw.grid = std::make_shared<const MeshGrid>(
+          read_mesh_geometry(w), w.number("cell_size", Range::positive(), 0.0), opt);
+      mw.motion = read_motion(w, {0, 0, 0});
+      mw.torque_point =
+          v3(w.vec3("torque_point", {mw.motion.origin.x, mw.motion.origin.y, mw.motion.origin.z}));
+      mw.torque_axis = unit(w, "torque_axis", mw.motion.axis);
+      st.meshes.push_back(std::move(mw));
+      continue;
+    }
+
+    Wall wall;
+    wall.name = name;
+    wall.material = material;
     WallGeometry& g = wall.geometry;
     g.point = v3(w.vec3("point"));
     if (type == "plane") {
@@ -310,19 +408,9 @@ void read_walls(const JsonNode& root, SimulationSetup& st, const Names& names) {
     if (type != "cylinder" && w.has("axis"))
       w.child("axis").fail("\"axis\" is for cylinders; use \"normal\"");
     if (type == "plane" && w.has("radius")) w.child("radius").fail("a plane has no radius");
-    if (w.has("motion")) {
-      const JsonNode m = w.child("motion");
-      m.allow_keys({"velocity", "angular_velocity", "axis", "origin", "start", "end"});
-      wall.motion.velocity = v3(m.vec3("velocity", {0, 0, 0}));
-      wall.motion.angular_velocity = m.number("angular_velocity", Range::any(), 0.0);
-      wall.motion.axis = unit(m, "axis", {0, 0, 1});
-      wall.motion.origin = v3(m.vec3("origin", {g.point.x, g.point.y, g.point.z}));
-      wall.motion.start = m.number("start", Range::non_negative(), 0.0);
-      wall.motion.end = m.number("end", {wall.motion.start, 1e300, true, false}, 1e300);
-    }
+    wall.motion = read_motion(w, g.point);
     wall.torque_point = v3(
         w.vec3("torque_point", {wall.motion.origin.x, wall.motion.origin.y, wall.motion.origin.z}));
-    if (!w.has("torque_point") && !w.has("motion")) wall.torque_point = g.point;
     wall.torque_axis = unit(w, "torque_axis", wall.motion.axis);
     st.walls.push_back(wall);
   }

@@ -62,17 +62,22 @@ double max_speed(const Particles& p) {
 }
 
 /// Largest surface speed any wall reaches inside the domain.
-double max_wall_speed(const std::vector<Wall>& walls, const Domain& d) {
+double max_wall_speed(const std::vector<Wall>& walls, const std::vector<MeshWall>& meshes,
+                      const Domain& d) {
   double vmax = 0.0;
-  for (const Wall& w : walls) {
+  auto speed = [&](const Motion& m) {
     double reach = 0.0;
     for (int c = 0; c < 8; ++c) {
       const Vec3 corner{(c & 1) ? d.hi.x : d.lo.x, (c & 2) ? d.hi.y : d.lo.y,
                         (c & 4) ? d.hi.z : d.lo.z};
-      reach = std::max(reach, norm(corner - w.motion.origin));
+      reach = std::max(reach, norm(corner - m.origin));
     }
-    vmax = std::max(vmax, norm(w.motion.velocity) + std::abs(w.motion.angular_velocity) * reach);
-  }
+    vmax = std::max(vmax, norm(m.velocity) + std::abs(m.angular_velocity) * reach);
+  };
+  for (const Wall& w : walls)
+    speed(w.motion);
+  for (const MeshWall& w : meshes)
+    speed(w.motion);
   return vmax;
 }
 
@@ -100,6 +105,9 @@ void validate(const SimulationSetup& st) {
   for (const Wall& w : st.walls)
     if (w.material < 0 || w.material >= nm)
       throw InputError("wall \"" + w.name + "\": unknown material index");
+  for (const MeshWall& w : st.meshes)
+    if (w.material < 0 || w.material >= nm || !w.grid)
+      throw InputError("mesh \"" + w.name + "\": unknown material index or no geometry");
   for (const Interaction& in : st.interactions) {
     if (!(in.restitution >= 0.0 && in.restitution <= 1.0))
       throw InputError("interaction (" + in.material_a + ", " + in.material_b +
@@ -125,6 +133,8 @@ KernelInputs kernel_inputs(const SimulationSetup& st) {
       if (count[b] > (a == b ? 1u : 0u)) in.pp_used[a * nm + b] = true;
     for (const Wall& w : st.walls)
       in.wall_used[a * nm + static_cast<std::size_t>(w.material)] = true;
+    for (const MeshWall& w : st.meshes)
+      in.wall_used[a * nm + static_cast<std::size_t>(w.material)] = true;
   }
   return in;
 }
@@ -149,7 +159,7 @@ TimeStepReport make_time_step_report(const SimulationSetup& st, const ForceKerne
     const double g = norm(st.gravity);
     const double fall =
         g > 0.0 ? std::sqrt(2.0 * g * std::abs(dot(span, st.gravity * (1.0 / g)))) : 0.0;
-    v = std::max({2.0 * vp, vp + max_wall_speed(st.walls, st.domain), fall, 1e-3});
+    v = std::max({2.0 * vp, vp + max_wall_speed(st.walls, st.meshes, st.domain), fall, 1e-3});
   }
   r.reference_speed = v;
   r.contact_time =
@@ -180,6 +190,7 @@ TimeStepReport Simulation::check_time_step(const SimulationSetup& setup) {
   EngineState s;
   s.p = setup.particles;
   s.walls = setup.walls;
+  s.meshes = setup.meshes;
   return make_time_step_report(setup, *kernel, s);
 }
 
@@ -189,6 +200,7 @@ Simulation::Simulation(SimulationSetup st) : impl_(std::make_unique<Impl>()) {
   m.kernel = make_force_kernel(kernel_inputs(st));
   m.s.p = std::move(st.particles);
   m.s.walls = std::move(st.walls);
+  m.s.meshes = std::move(st.meshes);
   m.s.materials = st.materials;
   m.s.gravity = st.gravity;
   m.s.dt = st.time_step.dt;
@@ -197,6 +209,7 @@ Simulation::Simulation(SimulationSetup st) : impl_(std::make_unique<Impl>()) {
     view.materials = st.materials;
     view.particles = m.s.p;
     view.walls = m.s.walls;
+    view.meshes = m.s.meshes;
     view.domain = st.domain;
     view.gravity = st.gravity;
     view.time_step = st.time_step;
@@ -226,13 +239,15 @@ Simulation::Simulation(SimulationSetup st) : impl_(std::make_unique<Impl>()) {
     mass += p.m[i];
     ke += 0.5 * p.m[i] * norm2(p.v[i]) + 0.5 / p.inv_i[i] * norm2(p.w[i]);
   }
-  const double vw = max_wall_speed(m.s.walls, m.domain);
+  const double vw = max_wall_speed(m.s.walls, m.s.meshes, m.domain);
   const double scale =
       ke + mass * norm(m.s.gravity) * norm(m.domain.hi - m.domain.lo) + 0.5 * mass * vw * vw;
   m.ke_limit = m.fail_opt.blowup_factor * std::max(scale, 1e-30);
 
   m.apply_threads();
   for (Wall& w : m.s.walls)
+    w.place(0.0);
+  for (MeshWall& w : m.s.meshes)
     w.place(0.0);
   m.rebuild();
   m.kernel->compute(m.s);
@@ -252,7 +267,7 @@ void Simulation::Impl::rebuild() {
   }
   build_neighbor_list(s.p, grid, skin, s.list);
   s.list.builds = old.builds + 1;
-  kernel->remap(old, s.list, order, s.walls.size());
+  kernel->remap(old, s.list, order, s.walls.size(), s.meshes.size());
 }
 
 void Simulation::step() {
@@ -271,6 +286,8 @@ void Simulation::step() {
   }
   m.s.time = static_cast<double>(m.s.step + 1) * dt;
   for (Wall& w : m.s.walls)
+    w.place(m.s.time);
+  for (MeshWall& w : m.s.meshes)
     w.place(m.s.time);
   const double half_skin = 0.5 * m.skin;
   if (max_d2 > half_skin * half_skin) m.rebuild();
@@ -352,6 +369,9 @@ const Particles& Simulation::particles() const {
 }
 const std::vector<Wall>& Simulation::walls() const {
   return impl_->s.walls;
+}
+const std::vector<MeshWall>& Simulation::meshes() const {
+  return impl_->s.meshes;
 }
 const std::vector<Material>& Simulation::materials() const {
   return impl_->s.materials;

@@ -16,6 +16,10 @@ struct PairForce {
 /// summation order, and hence the result, does not depend on the thread count.
 inline constexpr std::size_t kBlock = 512;
 
+/// Contacts one sphere may have with one mesh at a time (a corner of three faces, plus margin).
+inline constexpr std::size_t kMeshSlots = 4;
+inline constexpr std::uint64_t kNoFeature = ~std::uint64_t{0};
+
 struct WallSums {
   Vec3 f, t;
 };
@@ -23,6 +27,7 @@ struct WallSums {
 struct EngineState {
   Particles p;
   std::vector<Wall> walls;
+  std::vector<MeshWall> meshes;
   std::vector<Material> materials;
   NeighborList list;
   std::vector<PairForce> pair_force;
@@ -41,7 +46,8 @@ public:
   virtual void compute(EngineState& s) = 0;
   /// Carries contact histories from the old list to the new one after a rebuild; order[new] = old.
   virtual void remap(const NeighborList& old_list, const NeighborList& new_list,
-                     const std::vector<std::uint32_t>& order, std::size_t n_walls) = 0;
+                     const std::vector<std::uint32_t>& order, std::size_t n_walls,
+                     std::size_t n_meshes) = 0;
   virtual double elastic_energy(const EngineState& s) const = 0;
   virtual std::size_t active_contacts() const = 0;
   /// Shortest contact time over the material pairs present, at the given speed [s].

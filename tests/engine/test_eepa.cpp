@@ -36,7 +36,8 @@ Interaction eepa(double lp, double n, double f0, double gamma, double k1 = -1) {
 
 } // namespace
 
-TEST_CASE("EEPA loading-unloading-reloading loop matches the closed-form branches", "[unit][eepa]") {
+TEST_CASE("EEPA loading-unloading-reloading loop matches the closed-form branches",
+          "[unit][eepa]") {
   const Material m{"m", 1e7, 0.3, 2500, false};
   for (double n : {1.5, 1.0}) {
     INFO("n = " << n);
@@ -66,7 +67,7 @@ TEST_CASE("EEPA loading-unloading-reloading loop matches the closed-form branche
       const double expect = d > dstar ? f0 + fu : f0 - kadh * std::pow(d, 5.0);
       CHECK(L.at(d) == Approx(expect).epsilon(1e-9));
     }
-    CHECK(L.at(dstar * (1 + 1e-9)) == Approx(f0 + fmin).epsilon(1e-5));  // the pull-off extreme
+    CHECK(L.at(dstar * (1 + 1e-9)) == Approx(f0 + fmin).epsilon(1e-5)); // the pull-off extreme
     // Reloading retraces the unloading line (no new plasticity) ...
     const double d_re = 0.98 * dmax;
     CHECK(L.at(d_re) == Approx(f0 + k2 * (std::pow(d_re, n) - std::pow(dp, n))).epsilon(1e-9));
@@ -74,7 +75,7 @@ TEST_CASE("EEPA loading-unloading-reloading loop matches the closed-form branche
     const double d_new = 1.2 * dmax;
     CHECK(L.at(d_new) == Approx(f0 + k1 * std::pow(d_new, n)).epsilon(1e-12));
     CHECK(L.h.delta_max == d_new);
-    const double d_back = 1.19 * dmax;  // above the new delta_p = 0.9^(1/n) 1.2 delta_max
+    const double d_back = 1.19 * dmax; // above the new delta_p = 0.9^(1/n) 1.2 delta_max
     CHECK(L.at(d_back) ==
           Approx(f0 + k2 * (std::pow(d_back, n) - lp * std::pow(d_new, n))).epsilon(1e-9));
   }
@@ -97,14 +98,26 @@ TEST_CASE("EEPA with lambda_p = 0 and no adhesion is Hertz", "[unit][eepa]") {
 namespace {
 
 json impact(const json& extra) {
-  json inter = {{"materials", {"p", "p"}}, {"model", "eepa"}, {"restitution", 0.5}, {"friction", 0.0}};
-  for (auto& [k, v] : extra.items()) inter[k] = v;
+  json inter = {
+      {"materials", {"p", "p"}}, {"model", "eepa"}, {"restitution", 0.5}, {"friction", 0.0}};
+  for (auto& [k, v] : extra.items())
+    inter[k] = v;
   return {{"domain", {{"min", {-0.01, -0.01, -0.01}}, {"max", {0.01, 0.01, 0.01}}}},
           {"gravity", {0, 0, 0}},
-          {"materials", {{{"name", "p"}, {"shear_modulus", 1e7}, {"poisson_ratio", 0.3}, {"density", 2500}}}},
+          {"materials",
+           {{{"name", "p"}, {"shear_modulus", 1e7}, {"poisson_ratio", 0.3}, {"density", 2500}}}},
           {"interactions", {inter}},
-          {"particles", {{{"id", 1}, {"position", {-0.00101, 0, 0}}, {"velocity", {0.5, 0, 0}}, {"radius", 0.001}, {"material", "p"}},
-                         {{"id", 2}, {"position", {0.00101, 0, 0}}, {"velocity", {-0.5, 0, 0}}, {"radius", 0.001}, {"material", "p"}}}},
+          {"particles",
+           {{{"id", 1},
+             {"position", {-0.00101, 0, 0}},
+             {"velocity", {0.5, 0, 0}},
+             {"radius", 0.001},
+             {"material", "p"}},
+            {{"id", 2},
+             {"position", {0.00101, 0, 0}},
+             {"velocity", {-0.5, 0, 0}},
+             {"radius", 0.001},
+             {"material", "p"}}}},
           {"time_step", 5e-8},
           {"duration", 5e-4}};
 }
@@ -117,13 +130,15 @@ double rebound(const json& extra) {
 
 } // namespace
 
-TEST_CASE("EEPA impacts: Hertz restitution at lambda_p = 0 and plastic dissipation at 0.9", "[physics][eepa]") {
+TEST_CASE("EEPA impacts: Hertz restitution at lambda_p = 0 and plastic dissipation at 0.9",
+          "[physics][eepa]") {
   CHECK(rebound({{"plasticity_ratio", 0.0}}) == Approx(0.5).margin(0.01));
   // Without damping (e = 1) the rebound is what the unloading line returns of the loading work:
   // e^2 = (k2/k1) [(1 - l^((n+1)/n)) - (n+1) l (1 - l^(1/n))], l = lambda_p, k2/k1 = 1/(1 - l).
   const double l = 0.9, n = 1.5;
-  const double e_ref = std::sqrt(((1 - std::pow(l, (n + 1) / n)) - (n + 1) * l * (1 - std::pow(l, 1 / n))) / (1 - l));
-  CHECK(e_ref == Approx(0.29).margin(0.005));  // NOTES.md: at most about 0.29 as e -> 1
+  const double e_ref = std::sqrt(
+      ((1 - std::pow(l, (n + 1) / n)) - (n + 1) * l * (1 - std::pow(l, 1 / n))) / (1 - l));
+  CHECK(e_ref == Approx(0.29).margin(0.005)); // NOTES.md: at most about 0.29 as e -> 1
   CHECK(rebound({{"plasticity_ratio", 0.9}, {"restitution", 1.0}}) == Approx(e_ref).epsilon(0.01));
   // With e = 0.5 the dashpot takes more (a 1D integration of this law gives 0.151).
   const double e_plastic = rebound({{"plasticity_ratio", 0.9}});
@@ -132,20 +147,45 @@ TEST_CASE("EEPA impacts: Hertz restitution at lambda_p = 0 and plastic dissipati
 
 TEST_CASE("A cohesive EEPA bed of 2000 particles at e = 0.5 settles without gaining energy",
           "[physics][eepa]") {
-  json j = {{"seed", 5},
-            {"domain", {{"min", {-0.02, -0.02, -0.001}}, {"max", {0.02, 0.02, 0.12}}}},
-            {"materials", {{{"name", "powder"}, {"shear_modulus", 5e5}, {"poisson_ratio", 0.3}, {"density", 1500}},
-                           {{"name", "glass"}, {"shear_modulus", 2.6e10}, {"poisson_ratio", 0.22}, {"density", 2500}}}},
-            {"interactions", {{{"materials", {"powder", "powder"}}, {"model", "eepa"}, {"restitution", 0.5},
-                               {"friction", 0.5}, {"rolling_friction", 0.01}, {"plasticity_ratio", 0.9},
-                               {"pull_off_force", -2e-5}, {"surface_energy", 0.05}},
-                              {{"materials", {"powder", "glass"}}, {"restitution", 0.5}, {"friction", 0.3}}}},
-            {"generate", {{{"count", 2000}, {"material", "powder"}, {"radius_min", 0.0009}, {"radius_max", 0.0011},
-                           {"region", {{"type", "box"}, {"min", {-0.015, -0.015, 0.001}}, {"max", {0.015, 0.015, 0.11}}}}}}},
-            {"walls", {{{"name", "base"}, {"type", "plane"}, {"point", {0, 0, 0}}, {"normal", {0, 0, 1}}, {"material", "glass"}},
-                       {{"name", "vessel"}, {"type", "cylinder"}, {"point", {0, 0, 0}}, {"radius", 0.0195}, {"material", "glass"}}}},
-            {"time_step", 1e-5},
-            {"duration", 0.35}};
+  json j = {
+      {"seed", 5},
+      {"domain", {{"min", {-0.02, -0.02, -0.001}}, {"max", {0.02, 0.02, 0.12}}}},
+      {"materials",
+       {{{"name", "powder"}, {"shear_modulus", 5e5}, {"poisson_ratio", 0.3}, {"density", 1500}},
+        {{"name", "glass"},
+         {"shear_modulus", 2.6e10},
+         {"poisson_ratio", 0.22},
+         {"density", 2500}}}},
+      {"interactions",
+       {{{"materials", {"powder", "powder"}},
+         {"model", "eepa"},
+         {"restitution", 0.5},
+         {"friction", 0.5},
+         {"rolling_friction", 0.01},
+         {"plasticity_ratio", 0.9},
+         {"pull_off_force", -2e-5},
+         {"surface_energy", 0.05}},
+        {{"materials", {"powder", "glass"}}, {"restitution", 0.5}, {"friction", 0.3}}}},
+      {"generate",
+       {{{"count", 2000},
+         {"material", "powder"},
+         {"radius_min", 0.0009},
+         {"radius_max", 0.0011},
+         {"region",
+          {{"type", "box"}, {"min", {-0.015, -0.015, 0.001}}, {"max", {0.015, 0.015, 0.11}}}}}}},
+      {"walls",
+       {{{"name", "base"},
+         {"type", "plane"},
+         {"point", {0, 0, 0}},
+         {"normal", {0, 0, 1}},
+         {"material", "glass"}},
+        {{"name", "vessel"},
+         {"type", "cylinder"},
+         {"point", {0, 0, 0}},
+         {"radius", 0.0195},
+         {"material", "glass"}}}},
+      {"time_step", 1e-5},
+      {"duration", 0.35}};
   const auto sc = demcal::testing::parse(j);
   Simulation sim(sc.setup);
   double e_prev = sim.energies().total(), e0 = e_prev, worst_gain = 0;

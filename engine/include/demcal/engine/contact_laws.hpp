@@ -148,35 +148,36 @@ inline double power(double x, double p) {
 /// k1 = (4/3) E* sqrt(R*) [N/m^1.5] for n = 3/2 (or `loading_stiffness` given directly),
 /// k2 = k1/(1 - lambda_p), plastic overlap delta_p^n = lambda_p delta_max^n (i.e. delta_p =
 /// lambda_p^(1/n) delta_max), f0 <= 0 a constant pull-off acting from first contact [N].
-/// Adhesion stiffness (a [choice], NOTES.md section 2): unless k_adh is given directly, it is chosen
-/// so that the unloading line from delta_p meets the adhesive branch exactly at the maximum adhesive
-/// force f_min = -(3/2) pi Delta_gamma a, with the contact patch radius of the plastic dent
-/// a = sqrt(R* delta_p): the meeting overlap is delta*^n = delta_p^n + f_min/k2 and
-/// k_adh = -f_min / delta*^x. If |f_min| > k2 delta_p^n the unloading line reaches delta = 0 first
-/// and there is no adhesive branch for that contact. k_adh is recomputed whenever delta_max grows.
+/// Adhesion stiffness (a [choice], NOTES.md section 2): unless k_adh is given directly, it is
+/// chosen so that the unloading line from delta_p meets the adhesive branch exactly at the maximum
+/// adhesive force f_min = -(3/2) pi Delta_gamma a, with the contact patch radius of the plastic
+/// dent a = sqrt(R* delta_p): the meeting overlap is delta*^n = delta_p^n + f_min/k2 and k_adh =
+/// -f_min / delta*^x. If |f_min| > k2 delta_p^n the unloading line reaches delta = 0 first and
+/// there is no adhesive branch for that contact. k_adh is recomputed whenever delta_max grows.
 /// Damping (dimensionally consistent, NOTES.md section 2): f_nd = beta' sqrt(m* S_n) v_n with S_n
 /// the tangent stiffness d f_hys / d delta of the branch in use: n k1 delta^(n-1) loading,
 /// n k2 delta^(n-1) unloading/reloading, x k_adh delta^(x-1) adhesive. It vanishes with the overlap
 /// (n, x > 1), which keeps a cohesive bed from gaining energy, and it vanishes where the spring
 /// carries no load (below delta_p without adhesion): a dashpot acting there would hold separating
-/// particles in a force-free dead zone of width delta_p. Tangential spring: stiffness S_t = K_tm n k1 delta^(n-1) (= K_tm times the loading tangent
-/// stiffness), dashpot beta' sqrt(m* S_t), Coulomb limit of seed Eq. 13:
-/// |f_t| <= mu max(f_n + k_adh delta^x - f0, 0). The same load max(f_n + k_adh delta^x - f0, 0)
-/// scales rolling resistance. With lambda_p = 0, f0 = 0 and no adhesion the law is Hertz, with its
-/// restitution. Note that e sets the dashpot only: with lambda_p > 0 the plastic branch dissipates
-/// too, so the rebound is below e (about 0.11 at e = 0.5, lambda_p = 0.9).
+/// particles in a force-free dead zone of width delta_p. Tangential spring: stiffness S_t = K_tm n
+/// k1 delta^(n-1) (= K_tm times the loading tangent stiffness), dashpot beta' sqrt(m* S_t), Coulomb
+/// limit of seed Eq. 13: |f_t| <= mu max(f_n + k_adh delta^x - f0, 0). The same load max(f_n +
+/// k_adh delta^x - f0, 0) scales rolling resistance. With lambda_p = 0, f0 = 0 and no adhesion the
+/// law is Hertz, with its restitution. Note that e sets the dashpot only: with lambda_p > 0 the
+/// plastic branch dissipates too, so the rebound is below e (about 0.11 at e = 0.5, lambda_p =
+/// 0.9).
 struct Eepa {
   static constexpr const char* name = "eepa";
 
   struct Params {
-    double k1_coef;     // (4/3) E* [Pa], or k1 itself when k1_fixed
+    double k1_coef; // (4/3) E* [Pa], or k1 itself when k1_fixed
     bool k1_fixed;
-    double k2_over_k1;  // 1/(1 - lambda_p)
+    double k2_over_k1; // 1/(1 - lambda_p)
     double lambda_p;
     double n, x;
     double f0;
-    double fmin_coef;   // -(3/2) pi Delta_gamma [N/m]
-    double kadh_fixed;  // < 0: derive from the surface energy
+    double fmin_coef;  // -(3/2) pi Delta_gamma [N/m]
+    double kadh_fixed; // < 0: derive from the surface energy
     double ktm;
     double damp;
     double mu, mu_r;
@@ -220,7 +221,7 @@ struct Eepa {
     if (p.kadh_fixed >= 0.0) return p.kadh_fixed;
     const double dp = std::pow(dpn, 1.0 / p.n);
     const double fmin = p.fmin_coef * std::sqrt(Rstar * dp);
-    const double s = dpn + fmin / k2;  // delta*^n
+    const double s = dpn + fmin / k2; // delta*^n
     if (!(s > 0.0)) return -1.0;
     return fmin == 0.0 ? 0.0 : -fmin / std::pow(s, p.x / p.n);
   }
@@ -230,11 +231,13 @@ struct Eepa {
   struct Spring {
     double f_hys, stiffness, adhesive;
   };
-  static Spring spring(const Params& p, double delta, double Rstar, bool loading, const History& h) {
+  static Spring spring(const Params& p, double delta, double Rstar, bool loading,
+                       const History& h) {
     const double k1v = k1(p, Rstar);
     const double dn = power(delta, p.n);
-    const double tangent = p.n * dn / delta;  // n delta^(n-1)
-    if (loading) return {p.f0 + k1v * dn, k1v * tangent, h.kadh > 0.0 ? h.kadh * power(delta, p.x) : 0.0};
+    const double tangent = p.n * dn / delta; // n delta^(n-1)
+    if (loading)
+      return {p.f0 + k1v * dn, k1v * tangent, h.kadh > 0.0 ? h.kadh * power(delta, p.x) : 0.0};
     const double k2 = k1v * p.k2_over_k1;
     const double fu = k2 * (dn - p.lambda_p * power(h.delta_max, p.n));
     if (h.kadh < 0.0) return {p.f0 + fu, k2 * tangent, 0.0};
@@ -293,7 +296,7 @@ struct Eepa {
     // delta*: root of g(s) = k2 (s^n - dpn) + k_adh s^x on [0, delta_p] (g(0) <= 0 <= g(delta_p)).
     double lo = 0.0, hi = std::pow(dpn, 1.0 / p.n);
     if (h.kadh < 0.0) {
-      hi = 0.0;  // no adhesive branch: the unloading line runs down to zero overlap
+      hi = 0.0; // no adhesive branch: the unloading line runs down to zero overlap
     } else {
       for (int it = 0; it < 200 && hi - lo > 1e-15 * (hi + 1e-300); ++it) {
         const double mid = 0.5 * (lo + hi);
@@ -313,7 +316,8 @@ struct Eepa {
   /// Shortest contact time: the Hertz contact time with the unloading stiffness k2 = k1/(1 -
   /// lambda_p) (t_c scales as E*^(-2/5)), since k2 sets the stable step (NOTES.md section 2).
   static double contact_time(const Params& p, double Rstar, double mstar, double speed) {
-    const double estiff = (p.k1_fixed ? p.k1_coef / std::sqrt(Rstar) * 0.75 : p.estar) * p.k2_over_k1;
+    const double estiff =
+        (p.k1_fixed ? p.k1_coef / std::sqrt(Rstar) * 0.75 : p.estar) * p.k2_over_k1;
     return 2.868 * std::pow(mstar * mstar / (Rstar * estiff * estiff * speed), 0.2);
   }
 };

@@ -30,14 +30,14 @@ struct Material {
 /// Parameters of the EEPA contact law (Thakur et al. 2014; contact_laws.hpp), used when
 /// Interaction::model is "eepa". Defaults: the seed's Table 5.
 struct EepaParameters {
-  double plasticity_ratio = 0.9;         // lambda_p in [0, 1)
-  double overlap_exponent = 1.5;         // n >= 1
-  double adhesion_exponent = 5.0;        // x >= 1
-  double pull_off_force = 0.0;           // f0 [N], <= 0 (attractive)
-  double surface_energy = 0.0;           // Delta gamma [J/m^2], >= 0
-  double adhesion_stiffness = -1.0;      // k_adh [N/m^x] given directly; < 0: from surface_energy
-  double tangential_stiffness_ratio = 2.0 / 7.0;  // K_tm
-  double loading_stiffness = -1.0;       // k1 [N/m^n] given directly; < 0: (4/3) E* sqrt(R*), n = 3/2
+  double plasticity_ratio = 0.9;    // lambda_p in [0, 1)
+  double overlap_exponent = 1.5;    // n >= 1
+  double adhesion_exponent = 5.0;   // x >= 1
+  double pull_off_force = 0.0;      // f0 [N], <= 0 (attractive)
+  double surface_energy = 0.0;      // Delta gamma [J/m^2], >= 0
+  double adhesion_stiffness = -1.0; // k_adh [N/m^x] given directly; < 0: from surface_energy
+  double tangential_stiffness_ratio = 2.0 / 7.0; // K_tm
+  double loading_stiffness = -1.0; // k1 [N/m^n] given directly; < 0: (4/3) E* sqrt(R*), n = 3/2
 };
 
 /// Interaction of two materials. restitution e in [0, 1], friction mu >= 0 (Coulomb),

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "demcal/engine/material.hpp"
+#include "demcal/engine/mesh_wall.hpp"
 #include "demcal/engine/neighbor.hpp"
 #include "demcal/engine/particles.hpp"
 #include "demcal/engine/walls.hpp"
@@ -49,6 +50,7 @@ struct SimulationSetup {
   std::vector<Interaction> interactions;
   Particles particles; // initial state (use Particles::add)
   std::vector<Wall> walls;
+  std::vector<MeshWall> meshes;
   Vec3 gravity{0.0, 0.0, -9.81};
   Domain domain;
   TimeStepOptions time_step;
@@ -117,6 +119,7 @@ public:
   int threads() const;
   const Particles& particles() const;
   const std::vector<Wall>& walls() const;
+  const std::vector<MeshWall>& meshes() const;
   const std::vector<Material>& materials() const;
   Energies energies() const;
   const TimeStepReport& time_step_report() const;
