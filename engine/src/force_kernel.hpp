@@ -76,7 +76,7 @@ public:
       const std::size_t end = std::min(n, (b + 1) * kBlock);
       MeshContact found[kMeshSlots];
       for (std::size_t i = b * kBlock; i < end; ++i) {
-        Vec3 f = g * p.m[i], t{};
+        Vec3 f = g * p.mg[i], t{};
         for (std::uint32_t k = L.offset[i]; k < L.offset[i + 1]; ++k) {
           f += pf[k].f;
           t += pf[k].ti;

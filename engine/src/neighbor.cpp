@@ -112,7 +112,8 @@ void build_neighbor_list(const Particles& p, const CellGrid& grid, double skin, 
             const std::size_t cc = static_cast<std::size_t>((z * grid.ny + y) * grid.nx + x);
             for (std::uint32_t s = start[cc]; s < start[cc + 1]; ++s) {
               const std::uint32_t jj = items[s];
-              if (jj <= i) continue;
+              // Spheres of one rigid body never touch each other.
+              if (jj <= i || p.body[jj] == p.body[i]) continue;
               const double cut = ri + p.r[jj] + skin;
               if (norm2(p.x[jj] - xi) < cut * cut) row.push_back(jj);
             }

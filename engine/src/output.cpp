@@ -31,7 +31,13 @@ Recorder::Recorder(const std::string& dir, const Scenario& sc, double dt)
                        : std::max<long>(1, std::lround(sc.duration / dt / 100.0));
   if (opt_.history != OutputOptions::Select::none) {
     particles_.reset(open_csv(dir + "/particles.csv", "t,id,x,y,z,vx,vy,vz,wx,wy,wz"));
-    ids_ = opt_.history == OutputOptions::Select::all ? sc.setup.particles.id : opt_.history_ids;
+    if (opt_.history == OutputOptions::Select::all) {
+      ids_ = sc.setup.particles.id;
+      for (const PairParticle& q : sc.setup.pairs)
+        ids_.push_back(q.id);
+    } else {
+      ids_ = opt_.history_ids;
+    }
     std::sort(ids_.begin(), ids_.end());
   }
   if (opt_.geometry) {
@@ -51,7 +57,7 @@ void Recorder::observe(const Simulation& sim) {
   const std::string t = fmt_g(sim.time(), 12);
   if (step % history_every_ == 0) {
     if (particles_) {
-      const Particles& p = sim.particles();
+      const Bodies& p = sim.bodies();
       std::unordered_map<std::int64_t, std::size_t> slot;
       slot.reserve(p.size());
       for (std::size_t i = 0; i < p.size(); ++i)

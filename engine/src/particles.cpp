@@ -18,6 +18,8 @@ void Particles::add(std::int64_t pid, const Vec3& pos, const Vec3& vel, const Ve
   inv_i.push_back(1.0 / (0.4 * mass * radius * radius));
   material.push_back(mat);
   id.push_back(pid);
+  body.push_back(static_cast<std::uint32_t>(body.size()));
+  mg.push_back(mass);
 }
 
 namespace {
@@ -41,6 +43,25 @@ void Particles::permute(const std::vector<std::uint32_t>& order) {
   apply(inv_i, order);
   apply(material, order);
   apply(id, order);
+  apply(body, order);
+  apply(mg, order);
+}
+
+PairMassProperties pair_mass_properties(double r, double d, double rho) {
+  // Integrate over u = z - d/2 in [-d/2, r] (the half z >= 0), where rho(z)^2 = r^2 - u^2.
+  static constexpr double gx[3] = {-0.7745966692414834, 0.0, 0.7745966692414834};
+  static constexpr double gw[3] = {5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0};
+  const double a = -0.5 * d, b = r, mid = 0.5 * (a + b), half = 0.5 * (b - a);
+  double s2 = 0.0, s4 = 0.0, s2z2 = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    const double u = mid + half * gx[k], z = u + 0.5 * d;
+    const double r2 = r * r - u * u;
+    s2 += gw[k] * half * r2;
+    s4 += gw[k] * half * r2 * r2;
+    s2z2 += gw[k] * half * r2 * z * z;
+  }
+  const double pi = std::numbers::pi;
+  return {2.0 * pi * rho * s2, pi * rho * s4, 2.0 * pi * rho * (s2z2 + 0.25 * s4)};
 }
 
 } // namespace demcal::engine

@@ -167,21 +167,47 @@ double density_of(const SimulationSetup& st, std::int32_t m) {
   return st.materials[static_cast<std::size_t>(m)].density;
 }
 
+bool id_taken(const SimulationSetup& st, std::int64_t id) {
+  for (std::int64_t other : st.particles.id)
+    if (other == id) return true;
+  for (const PairParticle& q : st.pairs)
+    if (q.id == id) return true;
+  return false;
+}
+
+/// "shape": "sphere" (default) or "pair" (rigid two-sphere particle with "aspect_ratio", default
+/// 1.25 as in the seed, and body "axis").
+bool read_shape(const JsonNode& n, double& aspect_ratio) {
+  const bool pair = n.choice("shape", {"sphere", "pair"}, "sphere") == "pair";
+  if (!pair && n.has("aspect_ratio"))
+    n.child("aspect_ratio").fail("\"aspect_ratio\" needs \"shape\": \"pair\"");
+  aspect_ratio = n.number("aspect_ratio", Range::closed(1.0, 2.0), 1.25);
+  return pair;
+}
+
 void read_particles(const JsonNode& root, SimulationSetup& st, const Names& names) {
   if (!root.has("particles")) return;
   for (const JsonNode& p : root.array("particles")) {
-    p.allow_keys({"id", "position", "velocity", "spin", "radius", "material"});
-    const std::int64_t id =
-        p.integer("id", 0, (1LL << 62), static_cast<long long>(st.particles.size()));
-    for (std::int64_t other : st.particles.id)
-      if (other == id) p.child("id").fail("duplicate particle id " + std::to_string(id));
+    p.allow_keys({"id", "position", "velocity", "spin", "radius", "material", "shape",
+                  "aspect_ratio", "axis"});
+    const std::int64_t id = p.integer(
+        "id", 0, (1LL << 62), static_cast<long long>(st.particles.size() + st.pairs.size()));
+    if (id_taken(st, id)) p.child("id").fail("duplicate particle id " + std::to_string(id));
     const std::int32_t mat = names.get(p, "material");
     if (st.materials[static_cast<std::size_t>(mat)].rigid)
       p.child("material").fail("particles cannot be made of a rigid material");
     const Vec3 x = v3(p.vec3("position"));
     if (!st.domain.contains(x)) p.child("position").fail("outside the domain");
-    st.particles.add(id, x, v3(p.vec3("velocity", {0, 0, 0})), v3(p.vec3("spin", {0, 0, 0})),
-                     p.number("radius", Range::positive()), density_of(st, mat), mat);
+    double ar = 1.0;
+    const bool pair = read_shape(p, ar);
+    const Vec3 v = v3(p.vec3("velocity", {0, 0, 0})), w = v3(p.vec3("spin", {0, 0, 0}));
+    const double r = p.number("radius", Range::positive());
+    if (pair) {
+      st.pairs.push_back({id, x, v, w, unit(p, "axis", {0, 0, 1}), r, ar, mat});
+    } else {
+      if (p.has("axis")) p.child("axis").fail("\"axis\" needs \"shape\": \"pair\"");
+      st.particles.add(id, x, v, w, r, density_of(st, mat), mat);
+    }
   }
 }
 
@@ -192,8 +218,13 @@ void generate(const JsonNode& root, SimulationSetup& st, const Names& names, std
   std::int64_t next_id = 0;
   for (std::int64_t id : st.particles.id)
     next_id = std::max(next_id, id + 1);
+  for (const PairParticle& q : st.pairs)
+    next_id = std::max(next_id, q.id + 1);
   for (const JsonNode& g : root.array("generate")) {
-    g.allow_keys({"count", "material", "radius", "radius_min", "radius_max", "region", "velocity"});
+    g.allow_keys({"count", "material", "radius", "radius_min", "radius_max", "region", "velocity",
+                  "shape", "aspect_ratio"});
+    double ar = 1.0;
+    const bool pair = read_shape(g, ar);
     const long long count = g.integer("count", 1, 10'000'000);
     const std::int32_t mat = names.get(g, "material");
     if (st.materials[static_cast<std::size_t>(mat)].rigid)
@@ -208,6 +239,10 @@ void generate(const JsonNode& root, SimulationSetup& st, const Names& names, std
       rhi = g.number("radius_max", {rlo, 1e300, false, false});
     }
     const Vec3 vel = v3(g.vec3("velocity", {0, 0, 0}));
+    // Pairs are placed by their bounding sphere, radius r AR about the centre of mass.
+    const double bound = pair ? ar : 1.0;
+    rlo *= bound;
+    rhi *= bound;
     const JsonNode reg = g.child("region");
     reg.allow_keys({"type", "min", "max", "center", "radius", "z_min", "z_max"});
     const std::string type = reg.choice("type", {"box", "cylinder"}, "box");
@@ -237,9 +272,18 @@ void generate(const JsonNode& root, SimulationSetup& st, const Names& names, std
       return (ix * 1000003 + iy) * 1000033 + iz;
     };
     std::unordered_map<std::int64_t, std::vector<std::size_t>> bins;
-    const Particles& p = st.particles;
-    for (std::size_t i = 0; i < p.size(); ++i)
-      bins[key(p.x[i])].push_back(i);
+    std::vector<Vec3> px;
+    std::vector<double> pr;
+    for (std::size_t i = 0; i < st.particles.size(); ++i) {
+      px.push_back(st.particles.x[i]);
+      pr.push_back(st.particles.r[i]);
+    }
+    for (const PairParticle& q : st.pairs) {
+      px.push_back(q.x);
+      pr.push_back(q.radius * q.aspect_ratio);
+    }
+    for (std::size_t i = 0; i < px.size(); ++i)
+      bins[key(px[i])].push_back(i);
     // Give up once 20000 consecutive attempts fail: the region is as full as random sequential
     // addition can make it (about 38 % solid fraction for monodisperse spheres).
     long long placed = 0, failures = 0;
@@ -263,14 +307,30 @@ void generate(const JsonNode& root, SimulationSetup& st, const Names& names, std
             auto it = bins.find(key(x + Vec3{dx * cell, dy * cell, dz * cell}));
             if (it == bins.end()) continue;
             for (std::size_t j : it->second)
-              if (norm2(p.x[j] - x) < (r + p.r[j]) * (r + p.r[j])) {
+              if (norm2(px[j] - x) < (r + pr[j]) * (r + pr[j])) {
                 free = false;
                 break;
               }
           }
       if (!free) continue;
-      st.particles.add(next_id++, x, vel, {}, r, density_of(st, mat), mat);
-      bins[key(x)].push_back(p.size() - 1);
+      if (pair) {
+        // Uniform random orientation: cos(theta) uniform in [-1, 1], azimuth uniform.
+        const double cz = rng.uniform(-1.0, 1.0), phi = rng.uniform(0.0, 2.0 * std::numbers::pi);
+        const double sz = std::sqrt(std::max(0.0, 1.0 - cz * cz));
+        st.pairs.push_back({next_id++,
+                            x,
+                            vel,
+                            {},
+                            {sz * std::cos(phi), sz * std::sin(phi), cz},
+                            r / bound,
+                            ar,
+                            mat});
+      } else {
+        st.particles.add(next_id++, x, vel, {}, r, density_of(st, mat), mat);
+      }
+      px.push_back(x);
+      pr.push_back(r);
+      bins[key(x)].push_back(px.size() - 1);
       ++placed;
       failures = 0;
     }
@@ -508,10 +568,7 @@ Scenario parse_scenario(const nlohmann::json& j, const std::string& file) {
   read_output(root, sc);
   if (sc.output.history == OutputOptions::Select::list)
     for (std::size_t i = 0; i < sc.output.history_ids.size(); ++i) {
-      bool found = false;
-      for (std::int64_t id : st.particles.id)
-        found = found || id == sc.output.history_ids[i];
-      if (!found)
+      if (!id_taken(st, sc.output.history_ids[i]))
         root.child("output").child("history_particles").at(i).fail("no particle has this id");
     }
 

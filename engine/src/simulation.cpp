@@ -35,6 +35,7 @@ double rayleigh_time(double radius, double density, double shear_modulus, double
 
 struct Simulation::Impl {
   EngineState s;
+  Bodies b;
   Domain domain;
   TimeStepOptions ts_opt;
   NeighborOptions nb_opt;
@@ -47,6 +48,8 @@ struct Simulation::Impl {
   int threads = 1;
 
   void rebuild();
+  void place_spheres(std::size_t body);
+  void reduce_and_kick(double h);
   void apply_threads() const {
     if (omp_get_max_threads() != threads) omp_set_num_threads(threads);
   }
@@ -101,6 +104,17 @@ void validate(const SimulationSetup& st) {
       throw InputError("particle " + std::to_string(p.id[i]) + ": a particle cannot be rigid");
     if (!st.domain.contains(p.x[i]))
       throw InputError("particle " + std::to_string(p.id[i]) + " starts outside the domain");
+  }
+  for (const PairParticle& q : st.pairs) {
+    const std::string who = "paired particle " + std::to_string(q.id);
+    if (!(q.radius > 0.0)) throw InputError(who + ": radius must be > 0");
+    if (!(q.aspect_ratio >= 1.0 && q.aspect_ratio <= 2.0))
+      throw InputError(who + ": aspect ratio must be in [1, 2]");
+    if (!(norm(q.axis) > 0.0)) throw InputError(who + ": axis must be non-zero");
+    if (q.material < 0 || q.material >= nm ||
+        st.materials[static_cast<std::size_t>(q.material)].rigid)
+      throw InputError(who + ": unknown or rigid material");
+    if (!st.domain.contains(q.x)) throw InputError(who + " starts outside the domain");
   }
   for (const Wall& w : st.walls)
     if (w.material < 0 || w.material >= nm)
@@ -184,8 +198,98 @@ TimeStepReport make_time_step_report(const SimulationSetup& st, const ForceKerne
 
 } // namespace
 
-TimeStepReport Simulation::check_time_step(const SimulationSetup& setup) {
-  validate(setup);
+/// Turns free spheres and paired particles into bodies, appending the pairs' spheres to the sphere
+/// arrays (so every later stage sees contact elements only).
+void build_bodies(SimulationSetup& st, Bodies& b) {
+  Particles& p = st.particles;
+  auto push = [&](std::int64_t id, const Vec3& x, const Vec3& v, const Vec3& w, const Quat& q,
+                  double mass, const Vec3& inertia, std::int32_t mat, std::uint8_t ns) {
+    b.x.push_back(x);
+    b.v.push_back(v);
+    b.w.push_back(w);
+    b.q.push_back(q);
+    b.m.push_back(mass);
+    b.inv_m.push_back(1.0 / mass);
+    b.inertia.push_back(inertia);
+    b.id.push_back(id);
+    b.material.push_back(mat);
+    b.spheres.push_back(ns);
+    b.f.push_back({});
+    b.t.push_back({});
+    // L = R I R^T w, world frame.
+    const Vec3 wb = rotate_inverse(q, w);
+    b.L.push_back(rotate(q, Vec3{inertia.x * wb.x, inertia.y * wb.y, inertia.z * wb.z}));
+  };
+  const std::size_t nfree = p.size();
+  for (std::size_t i = 0; i < nfree; ++i) {
+    const double inertia = 1.0 / p.inv_i[i];
+    push(p.id[i], p.x[i], p.v[i], p.w[i], Quat{}, p.m[i], {inertia, inertia, inertia},
+         p.material[i], 1);
+    b.slot.push_back({static_cast<std::uint32_t>(i), 0u});
+    b.offset.push_back({Vec3{}, Vec3{}});
+    p.body[i] = static_cast<std::uint32_t>(i);
+    p.mg[i] = p.m[i];
+  }
+  for (const PairParticle& q : st.pairs) {
+    const double density = st.materials[static_cast<std::size_t>(q.material)].density;
+    const double d = 2.0 * q.radius * (q.aspect_ratio - 1.0);
+    const PairMassProperties mp = pair_mass_properties(q.radius, d, density);
+    const Quat orient = from_z_axis(normalized(q.axis));
+    const auto bi = static_cast<std::uint32_t>(b.size());
+    push(q.id, q.x, q.v, q.w, orient, mp.mass, {mp.transverse, mp.transverse, mp.axial}, q.material,
+         2);
+    std::array<std::uint32_t, 2> slots{};
+    const std::array<Vec3, 2> off{Vec3{0, 0, -0.5 * d}, Vec3{0, 0, 0.5 * d}};
+    for (int k = 0; k < 2; ++k) {
+      const Vec3 arm = rotate(orient, off[static_cast<std::size_t>(k)]);
+      p.add(q.id, q.x + arm, q.v + cross(q.w, arm), q.w, q.radius, density, q.material);
+      const std::size_t s = p.size() - 1;
+      p.m[s] = mp.mass;
+      p.inv_m[s] = 1.0 / mp.mass;
+      p.inv_i[s] = 1.0 / std::min(mp.axial, mp.transverse);
+      p.body[s] = bi;
+      p.mg[s] = 0.5 * mp.mass; // equal spheres symmetric about the centre of mass: no weight torque
+      slots[static_cast<std::size_t>(k)] = static_cast<std::uint32_t>(s);
+    }
+    b.slot.push_back(slots);
+    b.offset.push_back(off);
+  }
+}
+
+/// Free rotation over dt with the angular momentum L fixed (torque-free drift of the splitting):
+/// dq/dt = (1/2) q (0, w_b), w_b = I^-1 q* L q, integrated with one classical Runge-Kutta step and
+/// renormalised. Fourth order, so a symmetric top precesses at (I3 - I1) w3 / I1 to far better
+/// than 0.1 % at DEM time steps, and |L| is conserved exactly since L is only changed by torques.
+Quat rotate_free(const Quat& q, const Vec3& L, const Vec3& inertia, double dt) {
+  auto rate = [&](const Quat& a) {
+    const Vec3 lb = rotate_inverse(normalized(a), L);
+    const Quat wq{0.0, lb.x / inertia.x, lb.y / inertia.y, lb.z / inertia.z};
+    const Quat d = a * wq;
+    return Quat{0.5 * d.w, 0.5 * d.x, 0.5 * d.y, 0.5 * d.z};
+  };
+  auto add = [](const Quat& a, const Quat& k, double c) {
+    return Quat{a.w + c * k.w, a.x + c * k.x, a.y + c * k.y, a.z + c * k.z};
+  };
+  const Quat k1 = rate(q), k2 = rate(add(q, k1, 0.5 * dt)), k3 = rate(add(q, k2, 0.5 * dt)),
+             k4 = rate(add(q, k3, dt));
+  const double c = dt / 6.0;
+  return normalized(Quat{q.w + c * (k1.w + 2 * k2.w + 2 * k3.w + k4.w),
+                         q.x + c * (k1.x + 2 * k2.x + 2 * k3.x + k4.x),
+                         q.y + c * (k1.y + 2 * k2.y + 2 * k3.y + k4.y),
+                         q.z + c * (k1.z + 2 * k2.z + 2 * k3.z + k4.z)});
+}
+
+/// World angular velocity w = R I^-1 R^T L.
+Vec3 world_omega(const Quat& q, const Vec3& L, const Vec3& inertia) {
+  const Vec3 lb = rotate_inverse(q, L);
+  return rotate(q, Vec3{lb.x / inertia.x, lb.y / inertia.y, lb.z / inertia.z});
+}
+
+TimeStepReport Simulation::check_time_step(const SimulationSetup& given) {
+  validate(given);
+  SimulationSetup setup = given;
+  Bodies bodies;
+  build_bodies(setup, bodies);
   auto kernel = make_force_kernel(kernel_inputs(setup));
   EngineState s;
   s.p = setup.particles;
@@ -197,6 +301,7 @@ TimeStepReport Simulation::check_time_step(const SimulationSetup& setup) {
 Simulation::Simulation(SimulationSetup st) : impl_(std::make_unique<Impl>()) {
   validate(st);
   Impl& m = *impl_;
+  build_bodies(st, m.b);
   m.kernel = make_force_kernel(kernel_inputs(st));
   m.s.p = std::move(st.particles);
   m.s.walls = std::move(st.walls);
@@ -235,9 +340,9 @@ Simulation::Simulation(SimulationSetup st) : impl_(std::make_unique<Impl>()) {
 
   // Energy scale for blow-up detection: what the run could plausibly hold.
   double mass = 0.0, ke = 0.0;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    mass += p.m[i];
-    ke += 0.5 * p.m[i] * norm2(p.v[i]) + 0.5 / p.inv_i[i] * norm2(p.w[i]);
+  for (std::size_t i = 0; i < m.b.size(); ++i) {
+    mass += m.b.m[i];
+    ke += 0.5 * m.b.m[i] * norm2(m.b.v[i]) + 0.5 * dot(m.b.w[i], m.b.L[i]);
   }
   const double vw = max_wall_speed(m.s.walls, m.s.meshes, m.domain);
   const double scale =
@@ -251,6 +356,7 @@ Simulation::Simulation(SimulationSetup st) : impl_(std::make_unique<Impl>()) {
     w.place(0.0);
   m.rebuild();
   m.kernel->compute(m.s);
+  m.reduce_and_kick(0.0);
 }
 
 Simulation::~Simulation() = default;
@@ -261,6 +367,12 @@ void Simulation::Impl::rebuild() {
   if (nb_opt.reorder) {
     order = spatial_order(s.p, grid);
     s.p.permute(order);
+    std::vector<std::uint32_t> inverse(order.size());
+    for (std::size_t k = 0; k < order.size(); ++k)
+      inverse[order[k]] = static_cast<std::uint32_t>(k);
+    for (auto& slots : b.slot)
+      for (auto& sl : slots)
+        sl = inverse[sl];
   } else {
     order.resize(s.p.size());
     std::iota(order.begin(), order.end(), 0u);
@@ -270,20 +382,88 @@ void Simulation::Impl::rebuild() {
   kernel->remap(old, s.list, order, s.walls.size(), s.meshes.size());
 }
 
+void Simulation::Impl::place_spheres(std::size_t i) {
+  Particles& p = s.p;
+  if (b.spherical(i)) {
+    const std::uint32_t k = b.slot[i][0];
+    p.x[k] = b.x[i];
+    p.v[k] = b.v[i];
+    p.w[k] = b.w[i];
+    return;
+  }
+  for (std::size_t c = 0; c < 2; ++c) {
+    const std::uint32_t k = b.slot[i][c];
+    const Vec3 arm = rotate(b.q[i], b.offset[i][c]);
+    p.x[k] = b.x[i] + arm;
+    p.v[k] = b.v[i] + cross(b.w[i], arm);
+    p.w[k] = b.w[i];
+  }
+}
+
+/// Sums sphere forces into body force and torque (about the centre of mass) and applies the
+/// closing half kick (h = dt/2; h = 0 only gathers).
+void Simulation::Impl::reduce_and_kick(double h) {
+  Particles& p = s.p;
+  const std::size_t nb = b.size();
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < nb; ++i) {
+    if (b.spherical(i)) {
+      const std::uint32_t k = b.slot[i][0];
+      b.f[i] = p.f[k];
+      b.t[i] = p.t[k];
+      // Same expressions as a plain sphere integrator: w += t h / I.
+      b.v[i] += b.f[i] * (h * b.inv_m[i]);
+      b.w[i] += b.t[i] * (h * p.inv_i[k]);
+      b.L[i] = b.w[i] * b.inertia[i].x;
+      p.v[k] = b.v[i];
+      p.w[k] = b.w[i];
+      continue;
+    }
+    Vec3 f{}, t{};
+    for (std::size_t c = 0; c < 2; ++c) {
+      const std::uint32_t k = b.slot[i][c];
+      f += p.f[k];
+      t += p.t[k] + cross(p.x[k] - b.x[i], p.f[k]);
+    }
+    b.f[i] = f;
+    b.t[i] = t;
+    b.v[i] += f * (h * b.inv_m[i]);
+    b.L[i] += t * h;
+    b.w[i] = world_omega(b.q[i], b.L[i], b.inertia[i]);
+    for (std::size_t c = 0; c < 2; ++c) {
+      const std::uint32_t k = b.slot[i][c];
+      p.v[k] = b.v[i] + cross(b.w[i], p.x[k] - b.x[i]);
+      p.w[k] = b.w[i];
+    }
+  }
+}
+
 void Simulation::step() {
   Impl& m = *impl_;
   m.apply_threads();
+  Bodies& b = m.b;
+  const std::size_t nb = b.size();
+  const double dt = m.s.dt, h = 0.5 * dt;
+  // Opening half kick and drift of the bodies, then the spheres follow their bodies.
+#pragma omp parallel for schedule(static)
+  for (std::size_t i = 0; i < nb; ++i) {
+    b.v[i] += b.f[i] * (h * b.inv_m[i]);
+    if (b.spherical(i)) {
+      b.w[i] += b.t[i] * (h * m.s.p.inv_i[b.slot[i][0]]);
+    } else {
+      b.L[i] += b.t[i] * h;
+      b.q[i] = rotate_free(b.q[i], b.L[i], b.inertia[i], dt);
+      b.w[i] = world_omega(b.q[i], b.L[i], b.inertia[i]);
+    }
+    b.x[i] += b.v[i] * dt;
+    m.place_spheres(i);
+  }
   Particles& p = m.s.p;
   const std::size_t n = p.size();
-  const double dt = m.s.dt, h = 0.5 * dt;
   double max_d2 = 0.0;
 #pragma omp parallel for schedule(static) reduction(max : max_d2)
-  for (std::size_t i = 0; i < n; ++i) {
-    p.v[i] += p.f[i] * (h * p.inv_m[i]);
-    p.w[i] += p.t[i] * (h * p.inv_i[i]);
-    p.x[i] += p.v[i] * dt;
+  for (std::size_t i = 0; i < n; ++i)
     max_d2 = std::max(max_d2, norm2(p.x[i] - m.s.list.x0[i]));
-  }
   m.s.time = static_cast<double>(m.s.step + 1) * dt;
   for (Wall& w : m.s.walls)
     w.place(m.s.time);
@@ -292,11 +472,7 @@ void Simulation::step() {
   const double half_skin = 0.5 * m.skin;
   if (max_d2 > half_skin * half_skin) m.rebuild();
   m.kernel->compute(m.s);
-#pragma omp parallel for schedule(static)
-  for (std::size_t i = 0; i < n; ++i) {
-    p.v[i] += p.f[i] * (h * p.inv_m[i]);
-    p.w[i] += p.t[i] * (h * p.inv_i[i]);
-  }
+  m.reduce_and_kick(h);
   ++m.s.step;
 }
 
@@ -316,8 +492,9 @@ RunStatus Simulation::check(std::string& reason) const {
                fmt_g(p.x[i].x, 6) + ", " + fmt_g(p.x[i].y, 6) + ", " + fmt_g(p.x[i].z, 6) + ")";
       return RunStatus::lost_particles;
     }
-    ke += 0.5 * p.m[i] * norm2(p.v[i]) + 0.5 / p.inv_i[i] * norm2(p.w[i]);
   }
+  for (std::size_t i = 0; i < m.b.size(); ++i)
+    ke += 0.5 * m.b.m[i] * norm2(m.b.v[i]) + 0.5 * dot(m.b.w[i], m.b.L[i]);
   if (ke > m.ke_limit) {
     reason = "kinetic energy " + fmt_g(ke, 6) + " J exceeds the blow-up limit " +
              fmt_g(m.ke_limit, 6) + " J at t = " + fmt_g(m.s.time, 6) + " s";
@@ -367,6 +544,9 @@ int Simulation::threads() const {
 const Particles& Simulation::particles() const {
   return impl_->s.p;
 }
+const Bodies& Simulation::bodies() const {
+  return impl_->b;
+}
 const std::vector<Wall>& Simulation::walls() const {
   return impl_->s.walls;
 }
@@ -389,11 +569,14 @@ const NeighborList& Simulation::neighbor_list() const {
 Energies Simulation::energies() const {
   const Impl& m = *impl_;
   const Particles& p = m.s.p;
+  const Bodies& b = m.b;
+  (void)p;
   Energies e;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    e.kinetic += 0.5 * p.m[i] * norm2(p.v[i]);
-    e.rotational += 0.5 / p.inv_i[i] * norm2(p.w[i]);
-    e.potential -= p.m[i] * dot(m.s.gravity, p.x[i]);
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    e.kinetic += 0.5 * b.m[i] * norm2(b.v[i]);
+    e.rotational +=
+        b.spherical(i) ? 0.5 * b.inertia[i].x * norm2(b.w[i]) : 0.5 * dot(b.w[i], b.L[i]);
+    e.potential -= b.m[i] * dot(m.s.gravity, b.x[i]);
   }
   e.elastic = m.kernel->elastic_energy(m.s);
   return e;

@@ -95,7 +95,7 @@ TEST_CASE("A sphere sliding across shared mesh edges feels no force jump", "[phy
   CHECK(sm.particles().x[0].x > 0.0); // it really crossed the patch
 }
 
-TEST_CASE("A bed settles in a rotating mesh bowl and turns with it without losing a particle",
+TEST_CASE("A bed of pairs settles in a rotating mesh bowl and turns with it without losing one",
           "[physics][mesh]") {
   const double omega = 2.0;
   json j = {
@@ -116,7 +116,8 @@ TEST_CASE("A bed settles in a rotating mesh bowl and turns with it without losin
       {"generate",
        {{{"count", 150},
          {"material", "powder"},
-         {"radius", 0.0015},
+         {"radius", 0.0012},
+         {"shape", "pair"},
          {"region",
           {{"type", "cylinder"},
            {"center", {0, 0, 0}},
@@ -163,8 +164,9 @@ TEST_CASE("A bed settles in a rotating mesh bowl and turns with it without losin
   Simulation sim(sc.setup);
   const RunSummary s = sim.run(sc.duration);
   REQUIRE(s.status == RunStatus::completed);
-  const Particles& p = sim.particles();
+  const Bodies& p = sim.bodies();
   REQUIRE(p.size() == 150);
+  REQUIRE(sim.particles().size() == 300);
   // Mean angular velocity of the bed about the disc axis, (x v_y - y v_x)/rho^2 weighted by rho^2.
   double num = 0, den = 0;
   std::size_t above = 0;

@@ -48,7 +48,8 @@ struct FailureOptions {
 struct SimulationSetup {
   std::vector<Material> materials;
   std::vector<Interaction> interactions;
-  Particles particles; // initial state (use Particles::add)
+  Particles particles;             // free spheres, initial state (use Particles::add)
+  std::vector<PairParticle> pairs; // rigid two-sphere particles
   std::vector<Wall> walls;
   std::vector<MeshWall> meshes;
   Vec3 gravity{0.0, 0.0, -9.81};
@@ -117,7 +118,11 @@ public:
   long steps() const;
   double dt() const;
   int threads() const;
+  /// Spheres (contact elements); a paired particle appears as its two spheres with the same id.
   const Particles& particles() const;
+  /// Bodies (one per free sphere or pair), in input order: positions of centres of mass,
+  /// velocities, angular velocities, orientations.
+  const Bodies& bodies() const;
   const std::vector<Wall>& walls() const;
   const std::vector<MeshWall>& meshes() const;
   const std::vector<Material>& materials() const;
