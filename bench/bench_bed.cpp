@@ -37,18 +37,21 @@ int main(int argc, char** argv) {
               to_string(s.status), s.steps, settle_wall, s.energies.kinetic, sim.contact_count(),
               sim.particles().size());
   if (s.status != RunStatus::completed) return 1;
-  // The same settled bed is timed at each thread count (a copy per count keeps them identical).
-  const Particles settled = sim.particles();
+  // The same settled bed is timed at each thread count: a checkpoint restores it exactly.
+  const std::string checkpoint = "bench_bed_settled.bin";
+  sim.save_checkpoint(checkpoint);
   for (int t : threads) {
     SimulationSetup st = sc.setup;
-    st.particles = settled;
     st.threads = t;
     Simulation timed_sim(st);
+    timed_sim.load_checkpoint(checkpoint);
     timed_sim.run(50 * timed_sim.dt()); // warm caches, first rebuilds
     const auto a = std::chrono::steady_clock::now();
     RunSummary r = timed_sim.run(static_cast<double>(timed) * timed_sim.dt());
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
-    const double rate = static_cast<double>(settled.size()) * static_cast<double>(r.steps) / wall;
+    // Rate per sphere (contact element): a pair counts as two.
+    const double rate =
+        static_cast<double>(timed_sim.particles().size()) * static_cast<double>(r.steps) / wall;
     std::printf(
         "demcal threads=%d steps=%ld wall=%.3f s particle-steps/s=%.3e rebuilds=%ld KE=%.3e\n", t,
         r.steps, wall, rate, r.neighbor_builds, r.energies.kinetic);

@@ -15,7 +15,8 @@ namespace demcal::cli {
 
 namespace {
 
-const char* kUsage = "campaigns list|show ID [--db FILE] [--json]";
+const char* kUsage = "campaigns list|show ID [--db FILE] [--json]  or  campaigns run --config FILE "
+                     "[--jobs N] [--db FILE] [--json]";
 
 using Row = std::vector<std::string>;
 
@@ -145,6 +146,15 @@ int show(const db::Store& store, const db::CampaignRecord& c, bool json) {
 } // namespace
 
 int cmd_campaigns(Args& args) {
+  {
+    // "run" has flags of its own (--config, --jobs): look at the action on a copy, with every flag
+    // that takes a value consumed so its value is not mistaken for the action, then hand over.
+    Args probe = args;
+    probe.value("--db");
+    probe.value("--config");
+    probe.value("--jobs");
+    if (probe.positional(0) == std::optional<std::string>("run")) return cmd_campaigns_run(args);
+  }
   const std::string path = args.value("--db", db::kDefaultStorePath);
   const bool json = args.flag("--json");
   const auto action = args.positional(0);

@@ -167,7 +167,7 @@ void print_json(const nlohmann::json& j) {
   std::printf("%s\n", j.dump(2).c_str());
 }
 
-// ---- list -------------------------------------------------------------------------------------
+// ---- list ---------------------------------------------------------------------------------------
 
 int list(const std::vector<db::RunRecord>& runs, bool json, bool csv, const std::string& path) {
   if (json) {
@@ -227,7 +227,7 @@ int list(const std::vector<db::RunRecord>& runs, bool json, bool csv, const std:
   return 0;
 }
 
-// ---- show -------------------------------------------------------------------------------------
+// ---- show ---------------------------------------------------------------------------------------
 
 int show(const db::RunRecord& r, bool json) {
   if (json) {
@@ -274,7 +274,7 @@ int show(const db::RunRecord& r, bool json) {
   return 0;
 }
 
-// ---- export -----------------------------------------------------------------------------------
+// ---- export -------------------------------------------------------------------------------------
 
 int export_runs(const std::vector<db::RunRecord>& runs, bool json) {
   if (json) {

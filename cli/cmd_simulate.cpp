@@ -13,23 +13,47 @@ int cmd_simulate(Args& args) {
   const auto scenario = args.value("--scenario");
   const std::string out = args.value("--out", "out");
   const auto threads = args.integer("--threads", -1, 0, 1024);
+  const auto restart = args.value("--restart");
   args.finish();
   if (!scenario) throw InputError("simulate needs --scenario FILE.json (see docs/scenario.md)");
 
   engine::Scenario sc = engine::load_scenario(*scenario);
   if (threads >= 0) sc.setup.threads = static_cast<int>(threads);
   engine::Simulation sim(sc.setup);
+  if (restart) {
+    // Continue a run from its checkpoint (the settle phase, if any, is part of what was saved) for
+    // another `duration`.
+    sim.load_checkpoint(*restart);
+    sc.settle = false;
+    std::printf("restarted from %s at t = %s s (step %ld)\n", restart->c_str(),
+                fmt_g(sim.time(), 9).c_str(), sim.steps());
+  }
   engine::Recorder rec(out, sc, sim.dt());
   rec.observe(sim);
-  const engine::RunSummary run = sim.run(sc.duration, [&](const engine::Simulation& s) {
+  auto observe = [&](const engine::Simulation& s) {
     rec.observe(s);
     return true;
-  });
+  };
+  if (sc.settle) {
+    const engine::SettleResult st = sim.settle(sc.settle_options, observe);
+    std::printf("settle: ended by %s after %s s simulated (KE %s J, %s s wall)\n",
+                st.ended_by.c_str(), fmt_g(st.time, 6).c_str(), fmt_g(st.kinetic_energy, 4).c_str(),
+                fmt_g(st.run.wall_seconds, 4).c_str());
+    rec.set_settle(st);
+    if (st.run.status != engine::RunStatus::completed) {
+      rec.write_summary(sim, st.run, "summary.json");
+      std::fprintf(stderr, "demcal simulate: run failed while settling: %s\n",
+                   st.run.reason.c_str());
+      return 1;
+    }
+  }
+  // After a restart the scenario's duration is run again from the checkpoint's time.
+  const engine::RunSummary run = sim.run(sc.duration, observe);
   rec.write_summary(sim, run, "summary.json");
   std::printf(
       "scenario %s: %s after %ld steps, %s s simulated, %s s wall, %zu particles, %d threads\n",
       sc.name.c_str(), engine::to_string(run.status), run.steps, fmt_g(run.time, 6).c_str(),
-      fmt_g(run.wall_seconds, 4).c_str(), sim.particles().size(), run.threads);
+      fmt_g(run.wall_seconds, 4).c_str(), sim.bodies().size(), run.threads);
   if (run.status != engine::RunStatus::completed) {
     std::fprintf(stderr, "demcal simulate: run failed: %s\n", run.reason.c_str());
     return 1;

@@ -7,10 +7,14 @@ const Command kCommands[] = {
     {"simulate", "run a DEM scenario: simulate --scenario FILE.json --out DIR", cmd_simulate},
     {"design", "print a DOE plan: design --design KIND --factors FILE.json", cmd_design},
     {"runs", "list, show or export stored runs: runs list|show ID|export [--db FILE]", cmd_runs},
-    {"campaigns", "list or show campaigns: campaigns list|show ID [--db FILE]", cmd_campaigns},
+    {"campaigns",
+     "list, show or run campaigns: campaigns list|show ID|run --config FILE [--jobs N] [--db FILE]",
+     cmd_campaigns},
 };
 } // namespace
 
-std::span<const Command> commands() { return kCommands; }
+std::span<const Command> commands() {
+  return kCommands;
+}
 
 } // namespace demcal::cli

@@ -10,7 +10,7 @@ namespace demcal::cli {
 struct Command {
   const char* name;
   const char* summary;
-  int (*run)(Args& args);  // returns the exit status; throws InputError for bad input (exit 2)
+  int (*run)(Args& args); // returns the exit status; throws InputError for bad input (exit 2)
 };
 
 std::span<const Command> commands();
@@ -19,5 +19,7 @@ int cmd_simulate(Args& args);
 int cmd_design(Args& args);
 int cmd_runs(Args& args);
 int cmd_campaigns(Args& args);
+/// `campaigns run`: cmd_campaigns hands its arguments over untouched (cmd_campaign_run.cpp).
+int cmd_campaigns_run(Args& args);
 
 } // namespace demcal::cli

@@ -1,5 +1,5 @@
 add_library(demcal_engine src/material.cpp src/particles.cpp src/walls.cpp src/neighbor.cpp
-  src/contact_laws.cpp src/simulation.cpp src/scenario.cpp src/output.cpp src/mesh.cpp)
+  src/contact_laws.cpp src/simulation.cpp src/scenario.cpp src/output.cpp src/mesh.cpp src/vtk.cpp)
 add_library(demcal::engine ALIAS demcal_engine)
 set_target_properties(demcal_engine PROPERTIES EXPORT_NAME engine OUTPUT_NAME demcal_engine)
 target_include_directories(demcal_engine PUBLIC

@@ -96,8 +96,7 @@ void link_run(Connection& c, CampaignId campaign, RunId run) {
   q.run();
 }
 
-// ---- runs
-// ----------------------------------------------------------------------------------------
+// ---- runs ---------------------------------------------------------------------------------------
 
 constexpr const char* kRunColumns =
     "SELECT r.id, r.campaign_id, c.name, r.config_hash, r.config, r.parameters, r.experiment, "
@@ -219,8 +218,7 @@ constexpr const char* kEndRunSql =
     "wall_time_s = coalesce(?5, max(0.0, (julianday(?4) - julianday(started_at)) * 86400.0)) "
     "WHERE id = ?1";
 
-// ---- campaigns
-// -----------------------------------------------------------------------------------
+// ---- campaigns ----------------------------------------------------------------------------------
 
 constexpr const char* kCampaignColumns =
     "SELECT id, name, design, factors, fidelity, seeds, config, config_hash, status, created_at, "
@@ -256,8 +254,7 @@ json campaign_identity(const CampaignSpec& spec) {
               {"config", spec.config}};
 }
 
-// ---- surrogates, datasets, calibrations
-// ----------------------------------------------------------
+// ---- surrogates, datasets, calibrations ---------------------------------------------------------
 
 // Results (surrogate coefficients, diagnostics, calibration values) are stored with dump(): JSON
 // has no NaN, so a non-finite diagnostic such as an undefined R^2 is stored as null rather than
@@ -329,8 +326,7 @@ std::string sql(const char* columns, const char* rest) {
 
 } // namespace
 
-// ---- life cycle
-// ----------------------------------------------------------------------------------
+// ---- life cycle ---------------------------------------------------------------------------------
 
 Store::Store(const std::string& path, OpenMode mode, StoreOptions options)
     : impl_(std::make_unique<Impl>(path, mode, options)) {}
@@ -350,8 +346,7 @@ int Store::schema_version() const {
   return impl().version;
 }
 
-// ---- campaigns
-// -----------------------------------------------------------------------------------
+// ---- campaigns ----------------------------------------------------------------------------------
 
 CampaignId Store::open_campaign(const CampaignSpec& spec) {
   auto& c = impl().conn;
@@ -457,8 +452,7 @@ RunCounts Store::run_counts(CampaignId id) const {
   return n;
 }
 
-// ---- runs
-// ----------------------------------------------------------------------------------------
+// ---- runs ---------------------------------------------------------------------------------------
 
 RunId Store::plan_run(const RunSpec& spec, std::optional<CampaignId> campaign) {
   auto& c = impl().conn;
@@ -688,8 +682,7 @@ std::vector<Response> Store::responses(RunId id) const {
   return load_responses(impl().conn, id);
 }
 
-// ---- surrogates
-// ----------------------------------------------------------------------------------
+// ---- surrogates ---------------------------------------------------------------------------------
 
 SurrogateId Store::add_surrogate(const SurrogateSpec& spec) {
   auto& c = impl().conn;
@@ -730,8 +723,7 @@ std::vector<SurrogateRecord> Store::surrogates(CampaignId campaign) const {
   return out;
 }
 
-// ---- datasets
-// ------------------------------------------------------------------------------------
+// ---- datasets -----------------------------------------------------------------------------------
 
 DatasetId Store::put_dataset(const DatasetSpec& spec) {
   auto& c = impl().conn;
@@ -791,8 +783,7 @@ std::vector<DatasetRecord> Store::datasets() const {
   return out;
 }
 
-// ---- calibrations
-// --------------------------------------------------------------------------------
+// ---- calibrations -------------------------------------------------------------------------------
 
 CalibrationId Store::add_calibration(const CalibrationSpec& spec) {
   auto& c = impl().conn;

@@ -243,6 +243,22 @@ public:
     return e;
   }
 
+  void save(std::vector<char>& out) const override {
+    put(out, ph_);
+    put(out, wh_);
+    put(out, mh_);
+  }
+
+  void load(const char*& in, const char* end) override {
+    if (!get(in, end, ph_) || !get(in, end, wh_) || !get(in, end, mh_))
+      throw InputError("checkpoint truncated in the contact histories");
+  }
+
+  std::string signature() const override {
+    return std::string(PairLaw::name) + "/" + WallLaw::name + "/" + std::to_string(sizeof(PH)) +
+           "/" + std::to_string(sizeof(WH));
+  }
+
   std::size_t active_contacts() const override {
     std::size_t c = 0;
     for (const PH& h : ph_)

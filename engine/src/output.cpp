@@ -78,6 +78,8 @@ void Recorder::observe(const Simulation& sim) {
                    f.z, tq.x, tq.y, tq.z);
     }
   }
+  if (opt_.checkpoint_steps > 0 && step > 0 && step % opt_.checkpoint_steps == 0)
+    sim.save_checkpoint(dir_ + "/checkpoint.bin");
   if (energy_ && step % opt_.energy_steps == 0) {
     const Energies e = sim.energies();
     std::fprintf(energy_.get(), "%s,%.15g,%.15g,%.15g,%.15g,%.15g\n", t.c_str(), e.kinetic,
@@ -111,7 +113,8 @@ nlohmann::json summary_json(const Simulation& sim, const RunSummary& run) {
             {"elastic", run.energies.elastic},
             {"potential", run.energies.potential},
             {"total", run.energies.total()}}},
-          {"particles", sim.particles().size()},
+          {"particles", sim.bodies().size()},
+          {"spheres", sim.particles().size()},
           {"threads", run.threads},
           {"neighbor_builds", run.neighbor_builds},
           {"time_step",
@@ -126,11 +129,22 @@ nlohmann::json summary_json(const Simulation& sim, const RunSummary& run) {
           {"git_revision", git_revision()}};
 }
 
+void Recorder::set_settle(const SettleResult& s) {
+  settle_ = {{"ended_by", s.ended_by},
+             {"time", s.time},
+             {"kinetic_energy", s.kinetic_energy},
+             {"steps", s.run.steps},
+             {"wall_time", s.run.wall_seconds}};
+}
+
 void Recorder::write_summary(const Simulation& sim, const RunSummary& run,
                              const std::string& file) const {
   std::ofstream out(dir_ + "/" + file);
   if (!out) throw InputError(dir_ + "/" + file + ": cannot open for writing");
-  out << summary_json(sim, run).dump(2) << "\n";
+  if (opt_.checkpoint_steps > 0) sim.save_checkpoint(dir_ + "/checkpoint.bin");
+  nlohmann::json j = summary_json(sim, run);
+  if (!settle_.is_null()) j["settle"] = settle_;
+  out << j.dump(2) << "\n";
 }
 
 } // namespace demcal::engine

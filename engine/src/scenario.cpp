@@ -221,11 +221,15 @@ void generate(const JsonNode& root, SimulationSetup& st, const Names& names, std
   for (const PairParticle& q : st.pairs)
     next_id = std::max(next_id, q.id + 1);
   for (const JsonNode& g : root.array("generate")) {
-    g.allow_keys({"count", "material", "radius", "radius_min", "radius_max", "region", "velocity",
-                  "shape", "aspect_ratio"});
+    g.allow_keys({"count", "mass", "material", "radius", "radius_min", "radius_max", "region",
+                  "velocity", "shape", "aspect_ratio"});
     double ar = 1.0;
     const bool pair = read_shape(g, ar);
-    const long long count = g.integer("count", 1, 10'000'000);
+    // A number of particles, or a total mass [kg] filled particle by particle.
+    if (g.has("count") == g.has("mass")) g.fail("give exactly one of \"count\" or \"mass\" [kg]");
+    const long long count = g.has("count") ? g.integer("count", 1, 10'000'000) : 10'000'000;
+    const double target_mass = g.number("mass", Range::positive(), 0.0);
+    double placed_mass = 0.0;
     const std::int32_t mat = names.get(g, "material");
     if (st.materials[static_cast<std::size_t>(mat)].rigid)
       g.child("material").fail("particles cannot be made of a rigid material");
@@ -287,7 +291,8 @@ void generate(const JsonNode& root, SimulationSetup& st, const Names& names, std
     // Give up once 20000 consecutive attempts fail: the region is as full as random sequential
     // addition can make it (about 38 % solid fraction for monodisperse spheres).
     long long placed = 0, failures = 0;
-    while (placed < count && failures < 20000) {
+    while (placed < count && failures < 20000 &&
+           !(target_mass > 0.0 && placed_mass >= target_mass)) {
       ++failures;
       const double r = rlo == rhi ? rlo : rng.uniform(rlo, rhi);
       Vec3 x;
@@ -313,6 +318,9 @@ void generate(const JsonNode& root, SimulationSetup& st, const Names& names, std
               }
           }
       if (!free) continue;
+      const double rs = r / bound, rho = density_of(st, mat);
+      placed_mass += pair ? pair_mass_properties(rs, 2.0 * rs * (ar - 1.0), rho).mass
+                          : rho * 4.0 / 3.0 * std::numbers::pi * rs * rs * rs;
       if (pair) {
         // Uniform random orientation: cos(theta) uniform in [-1, 1], azimuth uniform.
         const double cz = rng.uniform(-1.0, 1.0), phi = rng.uniform(0.0, 2.0 * std::numbers::pi);
@@ -334,7 +342,11 @@ void generate(const JsonNode& root, SimulationSetup& st, const Names& names, std
       ++placed;
       failures = 0;
     }
-    if (placed < count)
+    if (target_mass > 0.0 && placed_mass < target_mass)
+      g.child("mass").fail("could place only " + fmt_g(placed_mass, 6) + " of " +
+                           fmt_g(target_mass, 6) +
+                           " kg without overlap; enlarge the region or reduce the mass");
+    if (target_mass <= 0.0 && placed < count)
       g.child("count").fail("could place only " + std::to_string(placed) + " of " +
                             std::to_string(count) +
                             " particles without overlap; enlarge the region or reduce the count");
@@ -495,8 +507,8 @@ void read_time_step(const JsonNode& root, SimulationSetup& st) {
 void read_output(const JsonNode& root, Scenario& sc) {
   if (!root.has("output")) return;
   const JsonNode o = root.child("output");
-  o.allow_keys(
-      {"history_steps", "history_interval", "history_particles", "energy_steps", "geometry"});
+  o.allow_keys({"history_steps", "history_interval", "history_particles", "energy_steps",
+                "geometry", "checkpoint_steps"});
   OutputOptions& out = sc.output;
   if (o.has("history_steps") && o.has("history_interval"))
     o.fail("give \"history_steps\" or \"history_interval\", not both");
@@ -504,6 +516,7 @@ void read_output(const JsonNode& root, Scenario& sc) {
   out.history_interval = o.number("history_interval", Range::positive(), 0.0);
   out.energy_steps = o.integer("energy_steps", 1, 1LL << 40, 0);
   out.geometry = o.boolean("geometry", true);
+  out.checkpoint_steps = o.integer("checkpoint_steps", 1, 1LL << 40, 0);
   if (o.has("history_particles")) {
     const JsonNode h = o.child("history_particles");
     if (h.raw().is_string()) {
@@ -527,8 +540,8 @@ void read_output(const JsonNode& root, Scenario& sc) {
 Scenario parse_scenario(const nlohmann::json& j, const std::string& file) {
   const JsonNode root(j, file);
   root.allow_keys({"name", "description", "seed", "threads", "domain", "gravity", "materials",
-                   "interactions", "particles", "generate", "walls", "time_step", "duration",
-                   "neighbor", "failure", "output"});
+                   "interactions", "particles", "generate", "walls", "time_step", "settle",
+                   "duration", "neighbor", "failure", "output"});
   Scenario sc;
   SimulationSetup& st = sc.setup;
   sc.name = root.string("name", "scenario");
@@ -552,7 +565,15 @@ Scenario parse_scenario(const nlohmann::json& j, const std::string& file) {
   generate(root, st, names, sc.seed);
   read_walls(root, st, names);
   read_time_step(root, st);
-  sc.duration = root.number("duration", Range::positive());
+  if (root.has("settle")) {
+    const JsonNode se = root.child("settle");
+    se.allow_keys({"kinetic_energy", "max_time", "check_steps"});
+    sc.settle = true;
+    sc.settle_options.kinetic_energy = se.number("kinetic_energy", Range::positive(), 1e-5);
+    sc.settle_options.max_time = se.number("max_time", Range::positive(), 5.0);
+    sc.settle_options.check_steps = se.integer("check_steps", 1, 1LL << 40, 100);
+  }
+  sc.duration = root.number("duration", Range::non_negative());
   if (root.has("neighbor")) {
     const JsonNode n = root.child("neighbor");
     n.allow_keys({"skin", "reorder"});

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
 #include <numbers>
 #include <numeric>
 #include <omp.h>
@@ -564,6 +566,137 @@ std::size_t Simulation::contact_count() const {
 }
 const NeighborList& Simulation::neighbor_list() const {
   return impl_->s.list;
+}
+
+namespace {
+constexpr char kCheckpointMagic[8] = {'D', 'E', 'M', 'C', 'A', 'L', 'C', 'K'};
+constexpr std::uint32_t kCheckpointVersion = 1;
+
+void put_particles(std::vector<char>& o, const Particles& p) {
+  put(o, p.x), put(o, p.v), put(o, p.w), put(o, p.f), put(o, p.t), put(o, p.r), put(o, p.m);
+  put(o, p.inv_m), put(o, p.inv_i), put(o, p.material), put(o, p.id), put(o, p.body), put(o, p.mg);
+}
+bool get_particles(const char*& i, const char* e, Particles& p) {
+  return get(i, e, p.x) && get(i, e, p.v) && get(i, e, p.w) && get(i, e, p.f) && get(i, e, p.t) &&
+         get(i, e, p.r) && get(i, e, p.m) && get(i, e, p.inv_m) && get(i, e, p.inv_i) &&
+         get(i, e, p.material) && get(i, e, p.id) && get(i, e, p.body) && get(i, e, p.mg);
+}
+void put_bodies(std::vector<char>& o, const Bodies& b) {
+  put(o, b.x), put(o, b.v), put(o, b.w), put(o, b.L), put(o, b.f), put(o, b.t), put(o, b.q);
+  put(o, b.m), put(o, b.inv_m), put(o, b.inertia), put(o, b.id), put(o, b.material);
+  put(o, b.spheres), put(o, b.slot), put(o, b.offset);
+}
+bool get_bodies(const char*& i, const char* e, Bodies& b) {
+  return get(i, e, b.x) && get(i, e, b.v) && get(i, e, b.w) && get(i, e, b.L) && get(i, e, b.f) &&
+         get(i, e, b.t) && get(i, e, b.q) && get(i, e, b.m) && get(i, e, b.inv_m) &&
+         get(i, e, b.inertia) && get(i, e, b.id) && get(i, e, b.material) && get(i, e, b.spheres) &&
+         get(i, e, b.slot) && get(i, e, b.offset);
+}
+} // namespace
+
+void Simulation::save_checkpoint(const std::string& path) const {
+  const Impl& m = *impl_;
+  std::vector<char> o(kCheckpointMagic, kCheckpointMagic + 8);
+  put_value(o, kCheckpointVersion);
+  const std::string sig = m.kernel->signature();
+  put(o, std::vector<char>(sig.begin(), sig.end()));
+  put_value(o, m.s.dt);
+  put_value(o, m.s.time);
+  put_value(o, m.s.step);
+  put_particles(o, m.s.p);
+  put_bodies(o, m.b);
+  const NeighborList& L = m.s.list;
+  put(o, L.offset), put(o, L.j), put(o, L.t_offset), put(o, L.t_pair), put(o, L.x0);
+  put_value(o, L.skin), put_value(o, L.builds);
+  m.kernel->save(o);
+  const std::string tmp = path + ".tmp";
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) throw InputError(path + ": cannot write checkpoint");
+  const bool ok = std::fwrite(o.data(), 1, o.size(), f) == o.size();
+  if (std::fclose(f) != 0 || !ok || std::rename(tmp.c_str(), path.c_str()) != 0)
+    throw InputError(path + ": cannot write checkpoint (disk full?)");
+}
+
+void Simulation::load_checkpoint(const std::string& path) {
+  Impl& m = *impl_;
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) throw InputError(path + ": cannot open checkpoint");
+  std::vector<char> buf;
+  char chunk[65536];
+  for (std::size_t got; (got = std::fread(chunk, 1, sizeof chunk, f)) > 0;)
+    buf.insert(buf.end(), chunk, chunk + got);
+  std::fclose(f);
+  const char* in = buf.data();
+  const char* end = buf.data() + buf.size();
+  auto fail = [&](const std::string& why) {
+    throw InputError(path + ": not a usable checkpoint: " + why);
+  };
+  if (buf.size() < 8 || std::memcmp(in, kCheckpointMagic, 8) != 0) fail("missing DEMCALCK header");
+  in += 8;
+  std::uint32_t version = 0;
+  if (!get_value(in, end, version)) fail("truncated");
+  if (version != kCheckpointVersion)
+    fail("version " + std::to_string(version) + ", this demcal reads version " +
+         std::to_string(kCheckpointVersion));
+  std::vector<char> sig;
+  if (!get(in, end, sig)) fail("truncated");
+  if (std::string(sig.begin(), sig.end()) != m.kernel->signature())
+    fail("written with contact laws " + std::string(sig.begin(), sig.end()) + ", this setup uses " +
+         m.kernel->signature());
+  double dt = 0, time = 0;
+  long step = 0;
+  EngineState next;
+  Bodies bodies;
+  NeighborList L;
+  if (!get_value(in, end, dt) || !get_value(in, end, time) || !get_value(in, end, step) ||
+      !get_particles(in, end, next.p) || !get_bodies(in, end, bodies) || !get(in, end, L.offset) ||
+      !get(in, end, L.j) || !get(in, end, L.t_offset) || !get(in, end, L.t_pair) ||
+      !get(in, end, L.x0) || !get_value(in, end, L.skin) || !get_value(in, end, L.builds))
+    fail("truncated");
+  if (dt != m.s.dt || next.p.size() != m.s.p.size() || bodies.size() != m.b.size() ||
+      L.skin != m.skin)
+    fail("it belongs to a different setup (time step, particle count or skin differ)");
+  m.kernel->load(in, end);
+  if (in != end) fail("trailing bytes");
+  m.s.p = std::move(next.p);
+  m.b = std::move(bodies);
+  m.s.list = std::move(L);
+  m.s.dt = dt;
+  m.s.time = time;
+  m.s.step = step;
+  for (Wall& w : m.s.walls)
+    w.place(time);
+  for (MeshWall& w : m.s.meshes)
+    w.place(time);
+}
+
+double Simulation::kinetic_energy() const {
+  const Bodies& b = impl_->b;
+  double ke = 0.0;
+  for (std::size_t i = 0; i < b.size(); ++i)
+    ke += 0.5 * b.m[i] * norm2(b.v[i]) + 0.5 * dot(b.w[i], b.L[i]);
+  return ke;
+}
+
+SettleResult Simulation::settle(const SettleOptions& opt,
+                                const std::function<bool(const Simulation&)>& observer) {
+  SettleResult out;
+  const double t0 = time();
+  const long every = std::max<long>(1, opt.check_steps);
+  bool calm = false;
+  out.run = run(opt.max_time, [&](const Simulation& s) {
+    if (observer && !observer(s)) return false;
+    if (s.steps() % every != 0) return true;
+    calm = s.kinetic_energy() < opt.kinetic_energy;
+    return !calm;
+  });
+  out.time = time() - t0;
+  out.kinetic_energy = kinetic_energy();
+  if (out.run.status != RunStatus::completed)
+    out.ended_by = to_string(out.run.status);
+  else
+    out.ended_by = calm ? "kinetic_energy" : "time_limit";
+  return out;
 }
 
 Energies Simulation::energies() const {

@@ -1,6 +1,9 @@
 #pragma once
 // Engine-internal state shared by the integrator and the force kernels.
 #include <cstdint>
+#include <cstring>
+#include <string>
+#include <type_traits>
 #include <vector>
 
 #include "demcal/engine/simulation.hpp"
@@ -23,6 +26,41 @@ inline constexpr std::uint64_t kNoFeature = ~std::uint64_t{0};
 struct WallSums {
   Vec3 f, t;
 };
+
+/// Raw serialisation of vectors of trivially copyable values (checkpoints): length, then bytes.
+template <class T> void put(std::vector<char>& out, const std::vector<T>& v) {
+  static_assert(std::is_trivially_copyable_v<T>);
+  const std::uint64_t n = v.size();
+  const char* p = reinterpret_cast<const char*>(&n);
+  out.insert(out.end(), p, p + sizeof n);
+  const char* d = reinterpret_cast<const char*>(v.data());
+  out.insert(out.end(), d, d + n * sizeof(T));
+}
+template <class T> void put_value(std::vector<char>& out, const T& v) {
+  static_assert(std::is_trivially_copyable_v<T>);
+  const char* p = reinterpret_cast<const char*>(&v);
+  out.insert(out.end(), p, p + sizeof v);
+}
+/// Reads what put() wrote; false if the buffer is too short (a truncated file).
+template <class T> bool get(const char*& in, const char* end, std::vector<T>& v) {
+  static_assert(std::is_trivially_copyable_v<T>);
+  std::uint64_t n = 0;
+  if (end - in < static_cast<std::ptrdiff_t>(sizeof n)) return false;
+  std::memcpy(&n, in, sizeof n);
+  in += sizeof n;
+  if (n > static_cast<std::uint64_t>(end - in) / sizeof(T)) return false;
+  v.resize(n);
+  std::memcpy(static_cast<void*>(v.data()), in, n * sizeof(T));
+  in += n * sizeof(T);
+  return true;
+}
+template <class T> bool get_value(const char*& in, const char* end, T& v) {
+  static_assert(std::is_trivially_copyable_v<T>);
+  if (end - in < static_cast<std::ptrdiff_t>(sizeof v)) return false;
+  std::memcpy(&v, in, sizeof v);
+  in += sizeof v;
+  return true;
+}
 
 struct EngineState {
   Particles p;
@@ -49,6 +87,11 @@ public:
                      const std::vector<std::uint32_t>& order, std::size_t n_walls,
                      std::size_t n_meshes) = 0;
   virtual double elastic_energy(const EngineState& s) const = 0;
+  /// Contact histories to and from a checkpoint (raw bytes of trivially copyable structs).
+  virtual void save(std::vector<char>& out) const = 0;
+  virtual void load(const char*& in, const char* end) = 0;
+  /// Identifies the laws, so a checkpoint is only loaded into the same kernel.
+  virtual std::string signature() const = 0;
   virtual std::size_t active_contacts() const = 0;
   /// Shortest contact time over the material pairs present, at the given speed [s].
   virtual double min_contact_time(const EngineState& s, double speed) const = 0;

@@ -40,3 +40,15 @@ demcal_cli_test(bad_missing_file 2 "nope.json: cannot open file"
   ${DEMCAL} simulate --scenario ${BAD}/nope.json --out ${CMAKE_BINARY_DIR}/cli_out/bad)
 demcal_cli_test(bad_flag 2 "unknown or unexpected argument \"--scenaro\""
   ${DEMCAL} simulate --scenaro x.json)
+
+# Rainfall of cohesive pairs, settle phase, checkpoint, then a restart that continues the run.
+demcal_cli_test(settle_pairs 0 "settle: ended by kinetic_energy"
+  ${DEMCAL} simulate --scenario ${CMAKE_SOURCE_DIR}/examples/beds/pairs_rainfall.json
+  --out ${CMAKE_BINARY_DIR}/cli_out/rain)
+demcal_cli_test(restart_pairs 0 "completed after 5000 steps, 0.255 s simulated"
+  ${DEMCAL} simulate --scenario ${CMAKE_SOURCE_DIR}/examples/beds/pairs_rainfall.json
+  --out ${CMAKE_BINARY_DIR}/cli_out/rain_restart --restart ${CMAKE_BINARY_DIR}/cli_out/rain/checkpoint.bin)
+set_tests_properties(cli:restart_pairs PROPERTIES DEPENDS cli:settle_pairs)
+demcal_cli_test(bad_restart 2 "not a usable checkpoint: missing DEMCALCK header"
+  ${DEMCAL} simulate --scenario ${CMAKE_SOURCE_DIR}/examples/beds/pairs_rainfall.json
+  --out ${CMAKE_BINARY_DIR}/cli_out/bad --restart ${CMAKE_SOURCE_DIR}/README.md)

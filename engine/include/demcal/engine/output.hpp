@@ -25,6 +25,9 @@ public:
   /// before the first).
   void observe(const Simulation& sim);
   void write_summary(const Simulation& sim, const RunSummary& run, const std::string& file) const;
+  /// Records the settle phase's outcome for summary.json ("settle": ended_by, time,
+  /// kinetic_energy).
+  void set_settle(const SettleResult& s);
 
 private:
   struct FileCloser {
@@ -39,6 +42,7 @@ private:
   File particles_, energy_;
   std::vector<File> walls_;
   std::vector<std::int64_t> ids_; // sorted ids written to particles.csv
+  nlohmann::json settle_;
 };
 
 /// A run summary as JSON (what summary.json holds).

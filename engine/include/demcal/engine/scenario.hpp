@@ -16,14 +16,17 @@ struct OutputOptions {
   double history_interval = 0.0;
   enum class Select { all, none, list } history = Select::all;
   std::vector<std::int64_t> history_ids;
-  long energy_steps = 0; // 0: no energy.csv
-  bool geometry = true;  // geometry_<wall>.csv at the history interval
+  long energy_steps = 0;     // 0: no energy.csv
+  bool geometry = true;      // geometry_<wall>.csv at the history interval
+  long checkpoint_steps = 0; // DIR/checkpoint.bin every N steps and at the end (0: never)
 };
 
 struct Scenario {
   std::string name;
   std::uint64_t seed = 1;
   SimulationSetup setup;
+  bool settle = false; // run a settle phase before `duration`
+  SettleOptions settle_options;
   double duration = 0.0;
   OutputOptions output;
 };

@@ -94,6 +94,21 @@ struct RunSummary {
   int threads = 1;
 };
 
+/// Settle phase: run until the total kinetic energy (translational + rotational) falls below a
+/// threshold, checked every check_steps steps, or until max_time of simulated time has passed.
+struct SettleOptions {
+  double kinetic_energy = 1e-5; // [J] (seed: settle until KE < 1e-5 J)
+  double max_time = 5.0;        // [s]
+  long check_steps = 100;
+};
+
+struct SettleResult {
+  std::string ended_by; // "kinetic_energy", "time_limit", or the run status on a failure
+  double time = 0.0;    // simulated time spent settling [s]
+  double kinetic_energy = 0.0;
+  RunSummary run;
+};
+
 /// Rayleigh time step of a sphere (seed Eq. 16) [s].
 double rayleigh_time(double radius, double density, double shear_modulus, double poisson);
 
@@ -113,6 +128,19 @@ public:
   /// Runs for a simulated duration; the observer (if any) is called after every step and may
   /// return false to stop early. Stops with a status at the first failed check.
   RunSummary run(double duration, const std::function<bool(const Simulation&)>& observer = {});
+  /// Runs the settle phase (SettleOptions); the observer is called after every step as in run().
+  SettleResult settle(const SettleOptions& opt,
+                      const std::function<bool(const Simulation&)>& observer = {});
+  /// Writes the complete dynamic state (bodies, spheres in their current slot order, neighbour
+  /// list, contact histories, time) to a versioned binary checkpoint, atomically (temporary file,
+  /// then rename). A Simulation built from the same setup that loads it continues bit for bit as
+  /// the uninterrupted run would.
+  void save_checkpoint(const std::string& path) const;
+  /// Loads a checkpoint written by save_checkpoint for the same setup; InputError if the file is
+  /// unreadable, of another version, truncated, or from a different setup.
+  void load_checkpoint(const std::string& path);
+  /// Translational plus rotational kinetic energy of all bodies [J].
+  double kinetic_energy() const;
 
   double time() const;
   long steps() const;

@@ -1,0 +1,149 @@
+// demcal campaigns run --config FILE.json: run or resume a calibration campaign (parsing, wiring,
+// printing only; the loop is calibration/, docs/calibration.md).
+//
+// Everything in the campaign file is validated, and the whole plan checked against the simulator
+// and the surrogate, before the store is opened: bad input leaves no row behind.
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "commands.hpp"
+#include "demcal/calibration/campaign.hpp"
+#include "demcal/calibration/config.hpp"
+#include "demcal/calibration/simulator.hpp"
+#include "demcal/db/store.hpp"
+#include "demcal/util/error.hpp"
+#include "demcal/util/format.hpp"
+
+namespace demcal::cli {
+
+namespace {
+
+const char* kUsage = "campaigns run --config FILE.json [--db FILE] [--jobs N] [--json]";
+
+std::string clock_text(double seconds) {
+  const long s = std::lround(std::max(0.0, seconds));
+  char buf[32];
+  if (s >= 3600)
+    std::snprintf(buf, sizeof buf, "%ld:%02ld:%02ld", s / 3600, (s / 60) % 60, s % 60);
+  else
+    std::snprintf(buf, sizeof buf, "%ld:%02ld", s / 60, s % 60);
+  return buf;
+}
+
+/// Progress on stderr (stdout carries the report): on a terminal a bar with ETA redrawn in place
+/// for each batch of runs; otherwise (a log file, a pipe) one plain line per event.
+class ProgressPrinter {
+public:
+  ProgressPrinter() : tty_(::isatty(STDERR_FILENO) == 1) {}
+
+  void operator()(const calibration::Progress& p) {
+    const bool batch = p.total > 0 && (p.stage == calibration::Progress::Stage::evaluate ||
+                                       p.stage == calibration::Progress::Stage::refine ||
+                                       p.stage == calibration::Progress::Stage::verify);
+    const bool whole = p.stage == calibration::Progress::Stage::plan ||
+                       p.stage == calibration::Progress::Stage::done;
+    const std::string where = whole ? std::string("campaign")
+                                    : "round " + std::to_string(p.round) + " " + to_string(p.stage);
+    if (!tty_) {
+      std::string line = "demcal campaigns run: " + where + ": " + p.message;
+      if (batch && p.done > 0) {
+        line += " [" + std::to_string(p.done) + "/" + std::to_string(p.total);
+        if (p.eta_s && p.done < p.total) line += ", ETA " + clock_text(*p.eta_s);
+        line += "]";
+      }
+      std::fprintf(stderr, "%s\n", line.c_str());
+      std::fflush(stderr);
+      return;
+    }
+    if (!batch) {
+      end_bar();
+      std::fprintf(stderr, "%s: %s\n", where.c_str(), p.message.c_str());
+      return;
+    }
+    // A failure is worth a line of its own above the bar: the bar only counts it.
+    if (p.done < done_) failed_ = 0; // a new batch
+    if (p.failed > failed_) {
+      end_bar();
+      std::fprintf(stderr, "%s: %s\n", where.c_str(), p.message.c_str());
+    }
+    failed_ = p.failed;
+    done_ = p.done;
+    constexpr std::size_t kWidth = 30;
+    const std::size_t filled = p.total ? kWidth * p.done / p.total : kWidth;
+    std::string bar(filled, '#');
+    bar.append(kWidth - filled, '-');
+    std::string line = where + " [" + bar + "] " + std::to_string(p.done) + "/" +
+                       std::to_string(p.total) + " runs";
+    if (p.reused) line += ", " + std::to_string(p.reused) + " reused";
+    if (p.failed) line += ", " + std::to_string(p.failed) + " failed";
+    line += p.eta_s && p.done < p.total ? ", ETA " + clock_text(*p.eta_s)
+                                        : ", " + clock_text(p.elapsed_s) + " elapsed";
+    // \r and clear-to-end-of-line: the bar is redrawn in place.
+    std::fprintf(stderr, "\r%s\033[K", line.c_str());
+    std::fflush(stderr);
+    open_ = p.done < p.total;
+    if (!open_) std::fprintf(stderr, "\n");
+  }
+
+  void end_bar() {
+    if (open_) std::fprintf(stderr, "\n");
+    open_ = false;
+  }
+
+private:
+  bool tty_;
+  bool open_ = false;
+  std::size_t failed_ = 0, done_ = 0; // of the batch last drawn
+};
+
+} // namespace
+
+int cmd_campaigns_run(Args& args) {
+  const auto config = args.value("--config");
+  const std::string path = args.value("--db", db::kDefaultStorePath);
+  const long long jobs = args.integer("--jobs", 1, 1, 256);
+  const bool json = args.flag("--json");
+  const auto action = args.positional(0); // "run", which is how cmd_campaigns got here
+  const auto extra = args.positional(0);
+  args.finish();
+  DEMCAL_ASSERT(action && *action == "run", "cmd_campaigns_run called for another action");
+  if (extra) throw InputError("campaigns run: unexpected argument \"" + *extra + "\"");
+  if (!config) throw InputError(std::string("campaigns run needs --config; usage: ") + kUsage);
+
+  // The simulator kinds this program knows: calibration's own table; experiments/ adds its table
+  // of DEM lab tests here when it is built (docs/calibration.md, "How to add a simulator").
+  const calibration::SimulatorRegistry registry;
+  const calibration::CampaignFile file = calibration::read_campaign_file(*config, registry);
+  auto printer = std::make_shared<ProgressPrinter>();
+  const calibration::Campaign campaign = calibration::make_campaign(
+      file, static_cast<int>(jobs), [printer](const calibration::Progress& p) { (*printer)(p); });
+
+  // Only now, with everything validated, is the store opened (and created when missing).
+  db::Store store(path);
+  const calibration::Summary s = campaign.run(store);
+  printer->end_bar();
+
+  const auto error = s.verified_error();
+  if (json) {
+    nlohmann::json j = s.to_json();
+    j["tolerance"] = file.options.tolerance;
+    j["store"] = store.path();
+    std::printf("%s\n", j.dump(2).c_str());
+  } else {
+    std::printf("%s", s.report(file.options.targets).c_str());
+    // The last line, for scripts: the best verified relative error of the campaign.
+    if (error)
+      std::printf("verified error: %s %%\n", fmt_f(100.0 * *error, 2).c_str());
+    else
+      std::printf("verified error: none (no verification run succeeded)\n");
+  }
+  return s.within_tolerance() ? 0 : 1;
+}
+
+} // namespace demcal::cli
