@@ -14,11 +14,16 @@ int cmd_simulate(Args& args) {
   const std::string out = args.value("--out", "out");
   const auto threads = args.integer("--threads", -1, 0, 1024);
   const auto restart = args.value("--restart");
+  const bool vtk = args.flag("--vtk");
   args.finish();
   if (!scenario) throw InputError("simulate needs --scenario FILE.json (see docs/scenario.md)");
 
   engine::Scenario sc = engine::load_scenario(*scenario);
   if (threads >= 0) sc.setup.threads = static_cast<int>(threads);
+  // --vtk: snapshots at the history interval unless the scenario asks for its own.
+  if (vtk && sc.output.vtk_steps == 0 && sc.output.vtk_interval <= 0.0)
+    sc.output.vtk_interval =
+        sc.output.history_interval > 0.0 ? sc.output.history_interval : sc.duration / 100.0;
   engine::Simulation sim(sc.setup);
   if (restart) {
     // Continue a run from its checkpoint (the settle phase, if any, is part of what was saved) for
@@ -41,6 +46,7 @@ int cmd_simulate(Args& args) {
                 fmt_g(st.run.wall_seconds, 4).c_str());
     rec.set_settle(st);
     if (st.run.status != engine::RunStatus::completed) {
+      rec.finish(sim);
       rec.write_summary(sim, st.run, "summary.json");
       std::fprintf(stderr, "demcal simulate: run failed while settling: %s\n",
                    st.run.reason.c_str());
@@ -49,6 +55,7 @@ int cmd_simulate(Args& args) {
   }
   // After a restart the scenario's duration is run again from the checkpoint's time.
   const engine::RunSummary run = sim.run(sc.duration, observe);
+  rec.finish(sim);
   rec.write_summary(sim, run, "summary.json");
   std::printf(
       "scenario %s: %s after %ld steps, %s s simulated, %s s wall, %zu particles, %d threads\n",

@@ -46,6 +46,15 @@ Recorder::Recorder(const std::string& dir, const Scenario& sc, double dt)
     for (const MeshWall& w : sc.setup.meshes)
       walls_.emplace_back(open_csv(dir + "/geometry_" + w.name + ".csv", "t,fx,fy,fz,tx,ty,tz"));
   }
+  if (opt_.vtk_steps > 0 || opt_.vtk_interval > 0.0) {
+    vtk_every_ = opt_.vtk_steps > 0 ? opt_.vtk_steps
+                                    : std::max<long>(1, std::lround(opt_.vtk_interval / dt));
+    VtkSeriesOptions vo;
+    vo.encoding = opt_.vtk_encoding;
+    vo.bodies = opt_.vtk_bodies;
+    vo.wall_extent = 2.0 * norm(sc.setup.domain.hi - sc.setup.domain.lo);
+    vtk_ = std::make_unique<VtkSeries>(dir + "/vtk", "snapshot", vo);
+  }
   if (opt_.energy_steps > 0)
     energy_.reset(open_csv(dir + "/energy.csv", "t,kinetic,rotational,elastic,potential,total"));
 }
@@ -78,6 +87,7 @@ void Recorder::observe(const Simulation& sim) {
                    f.z, tq.x, tq.y, tq.z);
     }
   }
+  if (vtk_ && step % vtk_every_ == 0) vtk_->write(sim);
   if (opt_.checkpoint_steps > 0 && step > 0 && step % opt_.checkpoint_steps == 0)
     sim.save_checkpoint(dir_ + "/checkpoint.bin");
   if (energy_ && step % opt_.energy_steps == 0) {
@@ -127,6 +137,12 @@ nlohmann::json summary_json(const Simulation& sim, const RunSummary& run) {
           {"walls", walls},
           {"demcal_version", version()},
           {"git_revision", git_revision()}};
+}
+
+void Recorder::finish(const Simulation& sim) {
+  if (!vtk_) return;
+  vtk_->write(sim); // the final state (no-op if already written at this step)
+  vtk_->finish();
 }
 
 void Recorder::set_settle(const SettleResult& s) {

@@ -47,6 +47,24 @@ void Particles::permute(const std::vector<std::uint32_t>& order) {
   apply(mg, order);
 }
 
+void Bodies::permute(const std::vector<std::uint32_t>& order) {
+  apply(x, order);
+  apply(v, order);
+  apply(w, order);
+  apply(L, order);
+  apply(f, order);
+  apply(t, order);
+  apply(q, order);
+  apply(m, order);
+  apply(inv_m, order);
+  apply(inertia, order);
+  apply(id, order);
+  apply(material, order);
+  apply(spheres, order);
+  apply(slot, order);
+  apply(offset, order);
+}
+
 PairMassProperties pair_mass_properties(double r, double d, double rho) {
   // Integrate over u = z - d/2 in [-d/2, r] (the half z >= 0), where rho(z)^2 = r^2 - u^2.
   static constexpr double gx[3] = {-0.7745966692414834, 0.0, 0.7745966692414834};

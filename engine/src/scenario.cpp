@@ -508,7 +508,8 @@ void read_output(const JsonNode& root, Scenario& sc) {
   if (!root.has("output")) return;
   const JsonNode o = root.child("output");
   o.allow_keys({"history_steps", "history_interval", "history_particles", "energy_steps",
-                "geometry", "checkpoint_steps"});
+                "geometry", "checkpoint_steps", "vtk_steps", "vtk_interval", "vtk_encoding",
+                "vtk_bodies"});
   OutputOptions& out = sc.output;
   if (o.has("history_steps") && o.has("history_interval"))
     o.fail("give \"history_steps\" or \"history_interval\", not both");
@@ -517,6 +518,14 @@ void read_output(const JsonNode& root, Scenario& sc) {
   out.energy_steps = o.integer("energy_steps", 1, 1LL << 40, 0);
   out.geometry = o.boolean("geometry", true);
   out.checkpoint_steps = o.integer("checkpoint_steps", 1, 1LL << 40, 0);
+  if (o.has("vtk_steps") && o.has("vtk_interval"))
+    o.fail("give \"vtk_steps\" or \"vtk_interval\", not both");
+  out.vtk_steps = o.integer("vtk_steps", 1, 1LL << 40, 0);
+  out.vtk_interval = o.number("vtk_interval", Range::positive(), 0.0);
+  out.vtk_encoding = o.choice("vtk_encoding", {"ascii", "raw"}, "ascii") == "raw"
+                         ? VtkEncoding::raw
+                         : VtkEncoding::ascii;
+  out.vtk_bodies = o.boolean("vtk_bodies", true);
   if (o.has("history_particles")) {
     const JsonNode h = o.child("history_particles");
     if (h.raw().is_string()) {

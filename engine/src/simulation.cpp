@@ -375,6 +375,21 @@ void Simulation::Impl::rebuild() {
     for (auto& slots : b.slot)
       for (auto& sl : slots)
         sl = inverse[sl];
+    // Bodies follow their spheres (ordered by their first sphere slot), so the body passes of
+    // the integrator stream through the sphere arrays instead of jumping across them.
+    std::vector<std::uint32_t> by_slot(s.p.size(), ~0u), body_order;
+    body_order.reserve(b.size());
+    for (std::size_t i = 0; i < b.size(); ++i) {
+      std::uint32_t first = b.slot[i][0];
+      if (!b.spherical(i)) first = std::min(first, b.slot[i][1]);
+      by_slot[first] = static_cast<std::uint32_t>(i);
+    }
+    for (std::uint32_t i : by_slot)
+      if (i != ~0u) body_order.push_back(i);
+    b.permute(body_order);
+    for (std::size_t i = 0; i < b.size(); ++i)
+      for (std::size_t c = 0; c < b.spheres[i]; ++c)
+        s.p.body[b.slot[i][c]] = static_cast<std::uint32_t>(i);
   } else {
     order.resize(s.p.size());
     std::iota(order.begin(), order.end(), 0u);

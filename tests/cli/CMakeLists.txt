@@ -52,3 +52,20 @@ set_tests_properties(cli:restart_pairs PROPERTIES DEPENDS cli:settle_pairs)
 demcal_cli_test(bad_restart 2 "not a usable checkpoint: missing DEMCALCK header"
   ${DEMCAL} simulate --scenario ${CMAKE_SOURCE_DIR}/examples/beds/pairs_rainfall.json
   --out ${CMAKE_BINARY_DIR}/cli_out/bad --restart ${CMAKE_SOURCE_DIR}/README.md)
+
+# Engine part 2 input errors: EEPA limits and STL meshes.
+demcal_cli_test(bad_eepa_lambda 2 "/interactions/0/plasticity_ratio: value 1 out of range. allowed: \\[0, 1\\)"
+  ${DEMCAL} simulate --scenario ${BAD}/eepa_lambda_one.json --out ${CMAKE_BINARY_DIR}/cli_out/bad)
+demcal_cli_test(bad_eepa_f0 2 "/interactions/0/pull_off_force: value 0.0001 out of range. allowed: <= 0"
+  ${DEMCAL} simulate --scenario ${BAD}/eepa_positive_f0.json --out ${CMAKE_BINARY_DIR}/cli_out/bad)
+demcal_cli_test(bad_stl_missing 2 "/walls/2/stl: .*no_such_blade.stl"
+  ${DEMCAL} simulate --scenario ${BAD}/stl_missing.json --out ${CMAKE_BINARY_DIR}/cli_out/bad)
+demcal_cli_test(bad_stl_inverted 2 "/walls/2/stl: .*cube_inverted.stl.*inverted"
+  ${DEMCAL} simulate --scenario ${BAD}/stl_inverted.json --out ${CMAKE_BINARY_DIR}/cli_out/bad)
+demcal_cli_test(simulate_vtk 0 "outputs in"
+  ${DEMCAL} simulate --scenario ${CMAKE_SOURCE_DIR}/examples/chung_ooi/test7_spins.json
+  --out ${CMAKE_BINARY_DIR}/cli_out/vtk --vtk)
+add_test(NAME cli:vtk_files COMMAND bash -c
+  "grep -q 'snapshot_spheres_000100.vtp' vtk/snapshot.pvd && grep -q 'NumberOfPoints=\"4\"' vtk/snapshot_spheres_000000.vtp"
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/cli_out/vtk)
+set_tests_properties(cli:vtk_files PROPERTIES LABELS integration DEPENDS cli:simulate_vtk)

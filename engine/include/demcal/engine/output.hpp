@@ -4,6 +4,7 @@
 //   DIR/particles.csv            t,id,x,y,z,vx,vy,vz,wx,wy,wz (SI, 12 significant digits)
 //   DIR/geometry_<name>.csv      t,fx,fy,fz,tx,ty,tz per wall (force and torque on the wall)
 //   DIR/energy.csv               t,kinetic,rotational,elastic,potential,total (when asked)
+//   DIR/vtk/snapshot*.vtp, snapshot.pvd  VTK snapshots for ParaView (when asked, docs/vtk.md)
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -25,6 +26,8 @@ public:
   /// before the first).
   void observe(const Simulation& sim);
   void write_summary(const Simulation& sim, const RunSummary& run, const std::string& file) const;
+  /// Writes the final VTK snapshot and closes the series (no-op without VTK output).
+  void finish(const Simulation& sim);
   /// Records the settle phase's outcome for summary.json ("settle": ended_by, time,
   /// kinetic_energy).
   void set_settle(const SettleResult& s);
@@ -43,6 +46,8 @@ private:
   std::vector<File> walls_;
   std::vector<std::int64_t> ids_; // sorted ids written to particles.csv
   nlohmann::json settle_;
+  long vtk_every_ = 0;
+  std::unique_ptr<VtkSeries> vtk_;
 };
 
 /// A run summary as JSON (what summary.json holds).

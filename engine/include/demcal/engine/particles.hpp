@@ -60,8 +60,9 @@ struct PairMassProperties {
 };
 PairMassProperties pair_mass_properties(double radius, double distance, double density);
 
-/// Bodies: what the integrator moves. Free spheres integrate w directly (isotropic inertia); a
-/// paired particle carries its world angular momentum L and orientation q.
+/// Bodies: what the integrator moves. Their order follows the spheres' spatial order (it changes at
+/// neighbour-list rebuilds); identify a body by id. Free spheres integrate w directly (isotropic
+/// inertia); a paired particle carries its world angular momentum L and orientation q.
 struct Bodies {
   std::vector<Vec3> x, v, w, L, f, t;
   std::vector<Quat> q;
@@ -75,6 +76,8 @@ struct Bodies {
 
   std::size_t size() const { return x.size(); }
   bool spherical(std::size_t b) const { return spheres[b] == 1; }
+  /// Reorders every array: new body k holds old body order[k].
+  void permute(const std::vector<std::uint32_t>& order);
 };
 
 } // namespace demcal::engine

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "demcal/engine/simulation.hpp"
+#include "demcal/engine/vtk.hpp"
 
 namespace demcal::engine {
 
@@ -18,6 +19,10 @@ struct OutputOptions {
   std::vector<std::int64_t> history_ids;
   long energy_steps = 0;     // 0: no energy.csv
   bool geometry = true;      // geometry_<wall>.csv at the history interval
+  long vtk_steps = 0;        // VTK snapshots every N steps (0: vtk_interval; both 0: none)
+  double vtk_interval = 0.0; // [s]
+  VtkEncoding vtk_encoding = VtkEncoding::ascii;
+  bool vtk_bodies = true;
   long checkpoint_steps = 0; // DIR/checkpoint.bin every N steps and at the end (0: never)
 };
 
