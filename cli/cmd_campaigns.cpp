@@ -10,6 +10,7 @@
 #include "demcal/db/hash.hpp"
 #include "demcal/db/store.hpp"
 #include "demcal/util/error.hpp"
+#include "table.hpp"
 
 namespace demcal::cli {
 
@@ -17,33 +18,6 @@ namespace {
 
 const char* kUsage = "campaigns list|show ID [--db FILE] [--json]  or  campaigns run --config FILE "
                      "[--jobs N] [--db FILE] [--json]";
-
-using Row = std::vector<std::string>;
-
-/// Columns padded to their widest cell; the last column is not padded.
-void print_table(const Row& header, const std::vector<Row>& rows) {
-  std::vector<std::size_t> width(header.size(), 0);
-  auto measure = [&](const Row& r) {
-    for (std::size_t i = 0; i < r.size(); ++i)
-      width[i] = std::max(width[i], r[i].size());
-  };
-  measure(header);
-  for (const auto& r : rows)
-    measure(r);
-  auto print = [&](const Row& r) {
-    std::string line;
-    for (std::size_t i = 0; i < r.size(); ++i) {
-      line += r[i];
-      if (i + 1 < r.size()) line += std::string(width[i] - r[i].size() + 2, ' ');
-    }
-    while (!line.empty() && line.back() == ' ')
-      line.pop_back();
-    std::printf("%s\n", line.c_str());
-  };
-  print(header);
-  for (const auto& r : rows)
-    print(r);
-}
 
 std::string seeds_text(const std::vector<std::int64_t>& seeds) {
   std::string s;

@@ -69,3 +69,8 @@ add_test(NAME cli:vtk_files COMMAND bash -c
   "grep -q 'snapshot_spheres_000100.vtp' vtk/snapshot.pvd && grep -q 'NumberOfPoints=\"4\"' vtk/snapshot_spheres_000000.vtp"
   WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/cli_out/vtk)
 set_tests_properties(cli:vtk_files PROPERTIES LABELS integration DEPENDS cli:simulate_vtk)
+
+# The seed workflow on the analytic simulator: PB-12 over the seven factors, linear surfaces, COBYLA.
+demcal_cli_test(campaign_example 0 "verified error: 2.93 %"
+  ${DEMCAL} campaigns run --config ${CMAKE_SOURCE_DIR}/examples/calibration/analytic_seed.json
+  --db ${CMAKE_BINARY_DIR}/cli_out/campaign_example.sqlite)

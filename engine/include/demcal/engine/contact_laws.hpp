@@ -47,6 +47,32 @@ inline double dashpot_factor(double e) {
   return two_sqrt_5_6 * std::abs(l) / std::sqrt(l * l + std::numbers::pi * std::numbers::pi);
 }
 
+/// Tangential spring shared by the laws: the spring xi [m] is kept in the current tangent plane
+/// (projected, then rescaled to its previous length, since the contact frame turns with the
+/// bodies), incremented by v_t dt; the force is F_t = -S_t xi - c_t v_t with c_t = beta' sqrt(m*
+/// S_t), and when |F_t| exceeds the Coulomb limit it is scaled to the limit and xi reset to
+/// -(F_t + c_t v_t)/S_t (sliding keeps no excess spring). Returns F_t on i.
+inline Vec3 tangential_spring(Vec3& xi_hist, const ContactKinematics& c, const Vec3& vt, double st,
+                              double damp, double ft_max) {
+  Vec3 xi = xi_hist;
+  const double xi2 = norm2(xi);
+  if (xi2 > 0.0) {
+    xi -= c.n * dot(xi, c.n);
+    const double l2 = norm2(xi);
+    if (l2 > 0.0) xi *= std::sqrt(xi2 / l2);
+  }
+  xi += vt * c.dt;
+  const double ct = damp * std::sqrt(c.mstar * st);
+  Vec3 ft = -(xi * st) - vt * ct;
+  const double ft2 = norm2(ft);
+  if (ft2 > ft_max * ft_max) {
+    ft = ft2 > 0.0 ? ft * (ft_max / std::sqrt(ft2)) : Vec3{};
+    xi = st > 0.0 ? -(ft + vt * ct) * (1.0 / st) : Vec3{};
+  }
+  xi_hist = xi;
+  return ft;
+}
+
 /// Hertz-Mindlin (no-slip) with Coulomb friction and a Tsuji-type dashpot.
 ///
 /// Normal:     F_n = (4/3) E* sqrt(R*) delta^(3/2) + c_n v_n,
@@ -92,26 +118,7 @@ struct HertzMindlin {
     const double fn = p.kn_coef * sqrt_rd * c.delta + p.damp * std::sqrt(c.mstar * sn) * vn;
     const Vec3 vt = c.vrel - c.n * vn;
 
-    // Keep the spring in the current tangent plane, preserving its length (the contact frame
-    // rotates with the bodies).
-    Vec3 xi = h.xi;
-    const double xi2 = norm2(xi);
-    if (xi2 > 0.0) {
-      xi -= c.n * dot(xi, c.n);
-      const double l2 = norm2(xi);
-      if (l2 > 0.0) xi *= std::sqrt(xi2 / l2);
-    }
-    xi += vt * c.dt;
-
-    const double ct = p.damp * std::sqrt(c.mstar * st);
-    Vec3 ft = -(xi * st) - vt * ct;
-    const double ft_max = p.mu * (fn > 0.0 ? fn : 0.0);
-    const double ft2 = norm2(ft);
-    if (ft2 > ft_max * ft_max) {
-      ft = ft2 > 0.0 ? ft * (ft_max / std::sqrt(ft2)) : Vec3{};
-      xi = st > 0.0 ? -(ft + vt * ct) * (1.0 / st) : Vec3{};
-    }
-    h.xi = xi;
+    const Vec3 ft = tangential_spring(h.xi, c, vt, st, p.damp, p.mu * (fn > 0.0 ? fn : 0.0));
     return {ft - c.n * fn, fn};
   }
 
@@ -258,26 +265,10 @@ struct Eepa {
     const double fn = sp.f_hys + p.damp * std::sqrt(c.mstar * sp.stiffness) * vn;
     const Vec3 vt = c.vrel - c.n * vn;
 
-    Vec3 xi = h.xi;
-    const double xi2 = norm2(xi);
-    if (xi2 > 0.0) {
-      xi -= c.n * dot(xi, c.n);
-      const double l2 = norm2(xi);
-      if (l2 > 0.0) xi *= std::sqrt(xi2 / l2);
-    }
-    xi += vt * c.dt;
     const double st = p.ktm * p.n * k1(p, c.Rstar) * power(c.delta, p.n) / c.delta;
-    const double ct = p.damp * std::sqrt(c.mstar * st);
-    Vec3 ft = -(xi * st) - vt * ct;
     double load = fn + sp.adhesive - p.f0;
     if (load < 0.0) load = 0.0;
-    const double ft_max = p.mu * load;
-    const double ft2 = norm2(ft);
-    if (ft2 > ft_max * ft_max) {
-      ft = ft2 > 0.0 ? ft * (ft_max / std::sqrt(ft2)) : Vec3{};
-      xi = st > 0.0 ? -(ft + vt * ct) * (1.0 / st) : Vec3{};
-    }
-    h.xi = xi;
+    const Vec3 ft = tangential_spring(h.xi, c, vt, st, p.damp, p.mu * load);
     return {ft - c.n * fn, load};
   }
 
