@@ -6,5 +6,5 @@ cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 bash scripts/check_format.sh
 # Tests run one at a time, each with all cores: OpenMP threads of parallel tests would only
-# compete. Passive waiting keeps idle OpenMP threads from spinning.
-OMP_WAIT_POLICY=passive ctest --test-dir "${DEMCAL_BUILD_DIR:-build}" -LE slow --output-on-failure
+# compete.
+ctest --test-dir "${DEMCAL_BUILD_DIR:-build}" -LE slow --output-on-failure

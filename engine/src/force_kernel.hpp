@@ -30,7 +30,7 @@ public:
     PH* hist = ph_.data();
 
     // 1. Pair forces into the pair buffer: each pair is computed once and written to its own slot.
-#pragma omp parallel for schedule(dynamic, 256)
+#pragma omp parallel for schedule(dynamic, 256) if (n >= kParallelMin)
     for (std::size_t i = 0; i < n; ++i) {
       const Vec3 xi = p.x[i], vi = p.v[i], wi = p.w[i];
       const double ri = p.r[i], mi = p.m[i], inv_ii = p.inv_i[i];
@@ -70,7 +70,7 @@ public:
     WH* wh = wh_.data();
     MeshSlot* mh = mh_.data();
     const Vec3 g = s.gravity;
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n >= kParallelMin)
     for (std::size_t b = 0; b < nblocks; ++b) {
       WallSums* sums = s.block_sums.data() + b * ns;
       const std::size_t end = std::min(n, (b + 1) * kBlock);
@@ -173,7 +173,7 @@ public:
     const std::size_t n = order.size();
     std::vector<PH> fresh(new_list.pairs());
     if (!ph_.empty()) {
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (n >= kParallelMin)
       for (std::size_t a = 0; a < n; ++a) {
         const std::uint32_t oa = order[a];
         for (std::uint32_t k = new_list.offset[a]; k < new_list.offset[a + 1]; ++k) {

@@ -77,10 +77,11 @@ void build_neighbor_list(const Particles& p, const CellGrid& grid, double skin, 
   }
 
   out.offset.assign(n + 1, 0);
-  const int nthreads = omp_get_max_threads();
+  // Small systems build on one thread (kParallelMin in state.hpp; the list is the same either way).
+  const int nthreads = n >= 512 ? omp_get_max_threads() : 1;
   std::vector<std::vector<std::uint32_t>> chunk(static_cast<std::size_t>(nthreads));
   std::vector<std::size_t> row_begin(static_cast<std::size_t>(nthreads) + 1, 0);
-#pragma omp parallel num_threads(nthreads)
+#pragma omp parallel num_threads(nthreads) if (nthreads > 1)
   {
     // Contiguous blocks of rows per thread, concatenated in thread order below: the list is the
     // same whatever the thread count.

@@ -422,7 +422,7 @@ void Simulation::Impl::place_spheres(std::size_t i) {
 void Simulation::Impl::reduce_and_kick(double h) {
   Particles& p = s.p;
   const std::size_t nb = b.size();
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (s.p.size() >= kParallelMin)
   for (std::size_t i = 0; i < nb; ++i) {
     if (b.spherical(i)) {
       const std::uint32_t k = b.slot[i][0];
@@ -462,7 +462,7 @@ void Simulation::step() {
   const std::size_t nb = b.size();
   const double dt = m.s.dt, h = 0.5 * dt;
   // Opening half kick and drift of the bodies, then the spheres follow their bodies.
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (m.s.p.size() >= kParallelMin)
   for (std::size_t i = 0; i < nb; ++i) {
     b.v[i] += b.f[i] * (h * b.inv_m[i]);
     if (b.spherical(i)) {
@@ -478,7 +478,7 @@ void Simulation::step() {
   Particles& p = m.s.p;
   const std::size_t n = p.size();
   double max_d2 = 0.0;
-#pragma omp parallel for schedule(static) reduction(max : max_d2)
+#pragma omp parallel for schedule(static) reduction(max : max_d2) if (n >= kParallelMin)
   for (std::size_t i = 0; i < n; ++i)
     max_d2 = std::max(max_d2, norm2(p.x[i] - m.s.list.x0[i]));
   m.s.time = static_cast<double>(m.s.step + 1) * dt;

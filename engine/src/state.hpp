@@ -19,6 +19,10 @@ struct PairForce {
 /// summation order, and hence the result, does not depend on the thread count.
 inline constexpr std::size_t kBlock = 512;
 
+/// Below this many spheres the loops run on one thread: the fork/join of a parallel region costs
+/// more than a small system's work (results do not depend on the thread count either way).
+inline constexpr std::size_t kParallelMin = 512;
+
 /// Contacts one sphere may have with one mesh at a time (a corner of three faces, plus margin).
 inline constexpr std::size_t kMeshSlots = 4;
 inline constexpr std::uint64_t kNoFeature = ~std::uint64_t{0};
