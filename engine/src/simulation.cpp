@@ -263,9 +263,12 @@ void build_bodies(SimulationSetup& st, Bodies& b) {
 /// renormalised. Fourth order, so a symmetric top precesses at (I3 - I1) w3 / I1 to far better
 /// than 0.1 % at DEM time steps, and |L| is conserved exactly since L is only changed by torques.
 Quat rotate_free(const Quat& q, const Vec3& L, const Vec3& inertia, double dt) {
+  // The stage quaternions stay unit to O((w dt)^2): they are used as they are (no square roots
+  // in the stages), and only the result is renormalised.
+  const Vec3 inv{1.0 / inertia.x, 1.0 / inertia.y, 1.0 / inertia.z};
   auto rate = [&](const Quat& a) {
-    const Vec3 lb = rotate_inverse(normalized(a), L);
-    const Quat wq{0.0, lb.x / inertia.x, lb.y / inertia.y, lb.z / inertia.z};
+    const Vec3 lb = rotate_inverse(a, L);
+    const Quat wq{0.0, lb.x * inv.x, lb.y * inv.y, lb.z * inv.z};
     const Quat d = a * wq;
     return Quat{0.5 * d.w, 0.5 * d.x, 0.5 * d.y, 0.5 * d.z};
   };
