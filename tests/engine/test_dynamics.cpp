@@ -262,3 +262,48 @@ TEST_CASE("Tangential history survives neighbour-list rebuilds and slot reorderi
   // The test only means something if the contact lasted and carried a tangential spring.
   CHECK(a.particles().x[by_id(a, 2)].z > 0.012);
 }
+
+TEST_CASE("Failures stop the run with a status and a reason", "[physics][failure]") {
+  SECTION("a particle leaving the domain") {
+    json j = sphere_on_plane(0.0, 0.3, 0.0);
+    j["particles"][0]["velocity"] = {20.0, 0.0, 0.0}; // crosses x = 1 m after about 0.05 s
+    const Scenario sc = parse(j);
+    Simulation sim(sc.setup);
+    const RunSummary s = sim.run(sc.duration);
+    CHECK(s.status == RunStatus::lost_particles);
+    CHECK_THAT(s.reason, Catch::Contains("particle 1 left the domain"));
+    CHECK(s.steps < 20000); // stopped early
+  }
+  SECTION("a forced time step far above the contact limit blows up") {
+    // Two stiff spheres pressed into each other with a step 10x the Hertz contact time: the
+    // overlap overshoots every step and the energy explodes.
+    json j = {
+        {"domain", {{"min", {-1, -1, -1}}, {"max", {1, 1, 1}}}},
+        {"gravity", {0, 0, 0}},
+        {"materials",
+         {{{"name", "g"}, {"youngs_modulus", 1e9}, {"poisson_ratio", 0.3}, {"density", 2500}}}},
+        {"interactions", {{{"materials", {"g", "g"}}, {"restitution", 1.0}}}},
+        {"particles",
+         {{{"id", 1},
+           {"position", {-0.0009, 0, 0}},
+           {"velocity", {1, 0, 0}},
+           {"radius", 0.001},
+           {"material", "g"}},
+          {{"id", 2},
+           {"position", {0.0009, 0, 0}},
+           {"velocity", {-1, 0, 0}},
+           {"radius", 0.001},
+           {"material", "g"}}}},
+        {"time_step", {{"dt", 1e-4}, {"force", true}}},
+        {"failure", {{"check_interval", 1}}},
+        {"duration", 0.1}};
+    const Scenario sc = parse(j);
+    Simulation sim(sc.setup);
+    const RunSummary s = sim.run(sc.duration);
+    CHECK(s.status != RunStatus::completed);
+    CHECK_FALSE(s.reason.empty());
+    INFO("status " << to_string(s.status) << ": " << s.reason);
+    CHECK((s.status == RunStatus::blowup || s.status == RunStatus::lost_particles ||
+           s.status == RunStatus::nan));
+  }
+}
