@@ -3,10 +3,6 @@
 // is checked literally), on stores prepared through the library.
 #include <catch2/catch.hpp>
 
-#include <fcntl.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <filesystem>
 #include <sstream>
 #include <string>
@@ -14,6 +10,7 @@
 
 #include "db_support.hpp"
 #include "demcal/db/store.hpp"
+#include "demcal_process.hpp"
 
 using namespace demcal::db;
 using demcal::testing::campaign_spec;
@@ -24,37 +21,11 @@ using json = nlohmann::json;
 
 namespace {
 
-struct Result {
-  int rc = -1;
-  std::string out, err;
-};
+using Result = demcal::testing::Process;
 
 /// Runs demcal with `args` in directory `cwd`.
 Result demcal_in(const std::string& cwd, const std::vector<std::string>& args) {
-  static TempDir capture;
-  const std::string out_file = capture.file("stdout"), err_file = capture.file("stderr");
-  std::vector<std::string> argv_s = {DEMCAL_EXE};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
-  std::vector<char*> argv;
-  for (auto& a : argv_s)
-    argv.push_back(a.data());
-  argv.push_back(nullptr);
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const int o = ::open(out_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int e = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (o < 0 || e < 0 || ::chdir(cwd.c_str()) != 0 || ::dup2(o, 1) < 0 || ::dup2(e, 2) < 0)
-      ::_exit(126);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  Result r;
-  int status = 0;
-  if (pid < 0 || ::waitpid(pid, &status, 0) != pid) return r;
-  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  r.out = read_bytes(out_file);
-  r.err = read_bytes(err_file);
-  return r;
+  return demcal::testing::run_demcal(args, cwd);
 }
 
 std::vector<std::string> lines(const std::string& s) {
