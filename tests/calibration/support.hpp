@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "demcal/calibration/calibration.hpp"
+#include "demcal/db/store.hpp"
 #include "demcal/util/json_input.hpp"
 
 #include "temp_dir.hpp"
@@ -20,6 +21,24 @@
 namespace demcal::testing {
 
 using json = nlohmann::json;
+
+/// Rows a store holds per table: what a rerun or a rejected input must not change.
+struct Counts {
+  std::size_t campaigns = 0, runs = 0, surrogates = 0, calibrations = 0;
+  friend bool operator==(const Counts&, const Counts&) = default;
+};
+
+inline Counts counts(const std::string& path) {
+  const db::Store s(path, db::OpenMode::read_only);
+  Counts n;
+  n.runs = s.runs({}, false).size();
+  for (const auto& c : s.campaigns()) {
+    ++n.campaigns;
+    n.surrogates += s.surrogates(c.id).size();
+    n.calibrations += s.calibrations(c.id).size();
+  }
+  return n;
+}
 
 inline void write_text(const std::string& path, const std::string& text) {
   std::ofstream f(path, std::ios::binary);

@@ -17,6 +17,8 @@
 using namespace demcal::calibration;
 using demcal::InputError;
 using demcal::JsonNode;
+using demcal::testing::counts;
+using demcal::testing::Counts;
 using demcal::testing::seed_campaign;
 using demcal::testing::seed_truth;
 using demcal::testing::TempDir;
@@ -35,23 +37,6 @@ Summary run_in(const std::string& path, const json& cfg, int jobs = 1,
   const Campaign c = make_campaign(f, jobs, std::move(progress));
   db::Store store(path);
   return c.run(store);
-}
-
-struct Counts {
-  std::size_t campaigns = 0, runs = 0, surrogates = 0, calibrations = 0;
-  friend bool operator==(const Counts&, const Counts&) = default;
-};
-
-Counts counts(const std::string& path) {
-  const db::Store s(path, db::OpenMode::read_only);
-  Counts n;
-  n.runs = s.runs({}, false).size();
-  for (const auto& c : s.campaigns()) {
-    ++n.campaigns;
-    n.surrogates += s.surrogates(c.id).size();
-    n.calibrations += s.calibrations(c.id).size();
-  }
-  return n;
 }
 
 /// Configuration hash -> responses, of every done run in a store.

@@ -14,6 +14,8 @@
 #include "demcal/db/hash.hpp"
 #include "demcal/db/store.hpp"
 
+using demcal::testing::counts;
+using demcal::testing::Counts;
 using demcal::testing::lines_of;
 using demcal::testing::read_text;
 using demcal::testing::run_demcal;
@@ -24,23 +26,6 @@ namespace db = demcal::db;
 using json = nlohmann::json;
 
 namespace {
-
-struct Counts {
-  std::size_t campaigns = 0, runs = 0, surrogates = 0, calibrations = 0;
-  friend bool operator==(const Counts&, const Counts&) = default;
-};
-
-Counts counts(const std::string& path) {
-  const db::Store s(path, db::OpenMode::read_only);
-  Counts n;
-  n.runs = s.runs({}, false).size();
-  for (const auto& c : s.campaigns()) {
-    ++n.campaigns;
-    n.surrogates += s.surrogates(c.id).size();
-    n.calibrations += s.calibrations(c.id).size();
-  }
-  return n;
-}
 
 std::vector<std::string> run_args(const std::string& cfg, const std::string& store,
                                   const std::string& jobs = "1") {
