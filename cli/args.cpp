@@ -66,6 +66,12 @@ long long Args::integer(const std::string& name, long long fallback, long long l
   return x;
 }
 
+bool Args::subcommand(const std::string& name) {
+  if (tok_.empty() || used_[0] || tok_[0] != name) return false;
+  used_[0] = true;
+  return true;
+}
+
 bool Args::flag(const std::string& name) {
   for (std::size_t i = 0; i < tok_.size(); ++i)
     if (!used_[i] && tok_[i] == name) {

@@ -20,6 +20,8 @@ public:
   long long integer(const std::string& name, long long fallback, long long lo, long long hi);
   /// A switch without a value ("--json").
   bool flag(const std::string& name);
+  /// True (and consumed) when the first token is `name`: a sub-command such as `simulate ft4`.
+  bool subcommand(const std::string& name);
   /// The i-th token that is neither a flag nor a flag's value.
   std::optional<std::string> positional(std::size_t i);
   /// Throws InputError naming the first token nobody asked for.

@@ -19,22 +19,14 @@
 #include "demcal/db/store.hpp"
 #include "demcal/util/error.hpp"
 #include "demcal/util/format.hpp"
+#include "progress.hpp"
+#include "registry.hpp"
 
 namespace demcal::cli {
 
 namespace {
 
 const char* kUsage = "campaigns run --config FILE.json [--db FILE] [--jobs N] [--json]";
-
-std::string clock_text(double seconds) {
-  const long s = std::lround(std::max(0.0, seconds));
-  char buf[32];
-  if (s >= 3600)
-    std::snprintf(buf, sizeof buf, "%ld:%02ld:%02ld", s / 3600, (s / 60) % 60, s % 60);
-  else
-    std::snprintf(buf, sizeof buf, "%ld:%02ld", s / 60, s % 60);
-  return buf;
-}
 
 /// Progress on stderr (stdout carries the report): on a terminal a bar with ETA redrawn in place
 /// for each batch of runs; otherwise (a log file, a pipe) one plain line per event.
@@ -118,7 +110,7 @@ int cmd_campaigns_run(Args& args) {
 
   // The simulator kinds this program knows: calibration's own table; experiments/ adds its table
   // of DEM lab tests here when it is built (docs/calibration.md, "How to add a simulator").
-  const calibration::SimulatorRegistry registry;
+  const calibration::SimulatorRegistry registry = simulator_registry();
   const calibration::CampaignFile file = calibration::read_campaign_file(*config, registry);
   auto printer = std::make_shared<ProgressPrinter>();
   const calibration::Campaign campaign = calibration::make_campaign(

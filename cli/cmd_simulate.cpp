@@ -1,4 +1,4 @@
-// demcal simulate --scenario FILE.json --out DIR
+// demcal simulate --scenario FILE.json --out DIR   (and `simulate ft4 ...`: cmd_simulate_ft4.cpp)
 #include <cstdio>
 
 #include "commands.hpp"
@@ -10,6 +10,9 @@
 namespace demcal::cli {
 
 int cmd_simulate(Args& args) {
+#ifdef DEMCAL_HAVE_EXPERIMENTS
+  if (args.subcommand("ft4")) return cmd_simulate_ft4(args);
+#endif
   const auto scenario = args.value("--scenario");
   const std::string out = args.value("--out", "out");
   const auto threads = args.integer("--threads", -1, 0, 1024);

@@ -4,7 +4,10 @@ namespace demcal::cli {
 
 namespace {
 const Command kCommands[] = {
-    {"simulate", "run a DEM scenario: simulate --scenario FILE.json --out DIR", cmd_simulate},
+    {"simulate",
+     "run a DEM scenario: simulate --scenario FILE.json --out DIR; the FT4 test: simulate ft4 "
+     "--material NAME|--params FILE [--tip-speed MM_S] [--fidelity quick] [--seed N] [--out DIR]",
+     cmd_simulate},
     {"design", "print a DOE plan: design --design KIND --factors FILE.json", cmd_design},
     {"runs", "list, show or export stored runs: runs list|show ID|export [--db FILE]", cmd_runs},
     {"campaigns",

@@ -17,6 +17,8 @@ std::span<const Command> commands();
 
 int cmd_simulate(Args& args);
 int cmd_design(Args& args);
+/// `simulate ft4`: the FT4 Basic Flow Energy test (cmd_simulate_ft4.cpp).
+int cmd_simulate_ft4(Args& args);
 int cmd_runs(Args& args);
 int cmd_campaigns(Args& args);
 /// `campaigns run`: cmd_campaigns hands its arguments over untouched (cmd_campaign_run.cpp).

@@ -171,6 +171,8 @@ public:
              const std::vector<std::uint32_t>& order, std::size_t n_walls,
              std::size_t n_meshes) override {
     const std::size_t n = order.size();
+    // Spheres may have been removed (Simulation::remove_bodies): the old count can exceed n.
+    const std::size_t n_old = old_list.offset.empty() ? 0 : old_list.offset.size() - 1;
     std::vector<PH> fresh(new_list.pairs());
     if (!ph_.empty()) {
 #pragma omp parallel for schedule(static) if (n >= kParallelMin)
@@ -190,17 +192,17 @@ public:
     }
     ph_.swap(fresh);
     std::vector<WH> wfresh(n_walls * n);
-    if (wh_.size() == wfresh.size())
+    if (!wh_.empty() && wh_.size() == n_walls * n_old)
       for (std::size_t w = 0; w < n_walls; ++w)
         for (std::size_t a = 0; a < n; ++a)
-          wfresh[w * n + a] = wh_[w * n + order[a]];
+          wfresh[w * n + a] = wh_[w * n_old + order[a]];
     wh_.swap(wfresh);
     std::vector<MeshSlot> mfresh(n_meshes * n * kMeshSlots);
-    if (mh_.size() == mfresh.size())
+    if (!mh_.empty() && mh_.size() == n_meshes * n_old * kMeshSlots)
       for (std::size_t q = 0; q < n_meshes; ++q)
         for (std::size_t a = 0; a < n; ++a)
           for (std::size_t c = 0; c < kMeshSlots; ++c)
-            mfresh[(q * n + a) * kMeshSlots + c] = mh_[(q * n + order[a]) * kMeshSlots + c];
+            mfresh[(q * n + a) * kMeshSlots + c] = mh_[(q * n_old + order[a]) * kMeshSlots + c];
     mh_.swap(mfresh);
   }
 

@@ -1397,8 +1397,8 @@ RigidPose::RigidPose(const Vec3& origin0, const Vec3& origin, const Vec3& axis, 
 RigidPose RigidPose::at(const Motion& motion, double t) {
   const double ta = motion.active_time(t);
   const bool active = motion.active(t);
-  return RigidPose(motion.origin, motion.origin + motion.velocity * ta, motion.axis,
-                   motion.angular_velocity * ta, active ? motion.velocity : Vec3{},
+  return RigidPose(motion.origin, motion.origin + motion.offset + motion.velocity * ta, motion.axis,
+                   motion.angle0 + motion.angular_velocity * ta, active ? motion.velocity : Vec3{},
                    active ? motion.angular_velocity : 0.0);
 }
 

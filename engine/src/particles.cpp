@@ -23,8 +23,9 @@ void Particles::add(std::int64_t pid, const Vec3& pos, const Vec3& vel, const Ve
 }
 
 namespace {
+/// out[k] = a[order[k]]; order may list a subset (removed particles), the result has its length.
 template <class T> void apply(std::vector<T>& a, const std::vector<std::uint32_t>& order) {
-  std::vector<T> out(a.size());
+  std::vector<T> out(order.size());
   for (std::size_t s = 0; s < order.size(); ++s)
     out[s] = a[order[s]];
   a.swap(out);

@@ -717,6 +717,60 @@ SettleResult Simulation::settle(const SettleOptions& opt,
   return out;
 }
 
+void Simulation::set_wall_motion(std::size_t i, const Motion& motion) {
+  Impl& m = *impl_;
+  DEMCAL_ASSERT(i < m.s.walls.size(), "wall index out of range");
+  m.s.walls[i].motion = motion;
+  m.s.walls[i].place(m.s.time);
+}
+
+void Simulation::set_mesh_motion(std::size_t i, const Motion& motion) {
+  Impl& m = *impl_;
+  DEMCAL_ASSERT(i < m.s.meshes.size(), "mesh index out of range");
+  m.s.meshes[i].motion = motion;
+  m.s.meshes[i].place(m.s.time);
+}
+
+std::size_t Simulation::remove_bodies(const std::function<bool(std::size_t body)>& remove) {
+  Impl& m = *impl_;
+  Bodies& b = m.b;
+  Particles& p = m.s.p;
+  std::vector<std::uint32_t> keep_bodies;
+  std::vector<std::uint8_t> keep_sphere(p.size(), 0);
+  for (std::size_t i = 0; i < b.size(); ++i) {
+    if (remove(i)) continue;
+    keep_bodies.push_back(static_cast<std::uint32_t>(i));
+    for (std::size_t c = 0; c < b.spheres[i]; ++c)
+      keep_sphere[b.slot[i][c]] = 1;
+  }
+  const std::size_t removed = b.size() - keep_bodies.size();
+  if (removed == 0) return 0;
+  // Spheres keep their relative slot order (order[new] = old), so the kernel can carry the
+  // histories of the kept ones across exactly as at a rebuild.
+  std::vector<std::uint32_t> order;
+  std::vector<std::uint32_t> inverse(p.size(), ~0u);
+  for (std::size_t k = 0; k < p.size(); ++k)
+    if (keep_sphere[k]) {
+      inverse[k] = static_cast<std::uint32_t>(order.size());
+      order.push_back(static_cast<std::uint32_t>(k));
+    }
+  p.permute(order);
+  b.permute(keep_bodies);
+  for (std::size_t i = 0; i < b.size(); ++i)
+    for (std::size_t c = 0; c < b.spheres[i]; ++c) {
+      std::uint32_t& sl = b.slot[i][c];
+      sl = inverse[sl];
+      p.body[sl] = static_cast<std::uint32_t>(i);
+    }
+  NeighborList old = std::move(m.s.list);
+  build_neighbor_list(p, m.grid, m.skin, m.s.list);
+  m.s.list.builds = old.builds + 1;
+  m.kernel->remap(old, m.s.list, order, m.s.walls.size(), m.s.meshes.size());
+  m.kernel->compute(m.s);
+  m.reduce_and_kick(0.0);
+  return removed;
+}
+
 Energies Simulation::energies() const {
   const Impl& m = *impl_;
   const Particles& p = m.s.p;

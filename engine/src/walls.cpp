@@ -11,9 +11,8 @@ double Motion::active_time(double t) const {
 
 void Wall::place(double t) {
   time = t;
-  const double ta = motion.active_time(t);
-  const Vec3 shift = motion.velocity * ta;
-  const double theta = motion.angular_velocity * ta;
+  const Vec3 shift = motion.shift(t);
+  const double theta = motion.angle(t);
   current_origin = motion.origin + shift;
   current_torque_point = torque_point + shift;
   current = geometry;

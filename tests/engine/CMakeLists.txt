@@ -4,3 +4,4 @@ demcal_add_test(test_engine_physics LABEL physics
   SOURCES test_chung_ooi.cpp test_dynamics.cpp test_determinism.cpp test_eepa.cpp test_mesh_walls.cpp test_pairs.cpp test_checkpoint.cpp LIBS demcal_engine)
 demcal_add_test(test_engine_mesh LABEL unit SOURCES test_mesh.cpp LIBS demcal_engine)
 demcal_add_test(test_engine_vtk LABEL unit SOURCES test_vtk.cpp LIBS demcal_engine)
+demcal_add_test(test_engine_protocol LABEL physics SOURCES test_protocol.cpp LIBS demcal_engine)

@@ -320,8 +320,9 @@ private:
 // ------------------------------------------------------------------------------------------
 
 /// Pose of a rigid mesh at time t under a Motion, with the same closed form as Wall::place:
-///   x_world = origin(t) + R(theta) (x_body - origin0),   origin(t) = origin0 + velocity t_a,
-///   theta = angular_velocity t_a about the unit axis through origin(t), t_a = Motion::active_time.
+///   x_world = origin(t) + R(theta) (x_body - origin0),   origin(t) = origin0 + offset + velocity
+///   t_a, theta = angle0 + angular_velocity t_a about the unit axis through origin(t), t_a =
+///   Motion::active_time.
 /// R is Rodrigues' rotation (vec3.hpp rotate(), same expression, cos/sin cached), so a point gives
 /// bit for bit what Wall::place gives for a unit axis.
 class RigidPose {

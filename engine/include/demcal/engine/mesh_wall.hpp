@@ -29,7 +29,7 @@ struct MeshWall {
   void place(double t) {
     time = t;
     pose = RigidPose::at(motion, t);
-    current_torque_point = torque_point + motion.velocity * motion.active_time(t);
+    current_torque_point = torque_point + motion.shift(t);
   }
   double axial_torque() const { return dot(torque, torque_axis); }
 };

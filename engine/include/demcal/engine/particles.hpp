@@ -31,7 +31,8 @@ struct Particles {
   /// A free sphere (its own body).
   void add(std::int64_t pid, const Vec3& pos, const Vec3& vel, const Vec3& spin, double radius,
            double density, std::int32_t mat);
-  /// Reorders every array: new slot s holds old slot order[s].
+  /// Reorders every array: new slot k holds old slot order[k]; an order listing a subset of the
+  /// slots drops the others (Simulation::remove_bodies).
   void permute(const std::vector<std::uint32_t>& order);
 };
 

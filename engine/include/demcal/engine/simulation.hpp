@@ -162,6 +162,19 @@ public:
   /// Checks a setup's time step against the Rayleigh and contact limits (no exception).
   static TimeStepReport check_time_step(const SimulationSetup& setup);
 
+  // ---- Protocols of several phases (virtual experiments) ----
+  /// Replaces wall i's motion from now on and places the wall at the current time. For a
+  /// continuous path give the new motion start = time() and the offset and angle0 the old motion
+  /// reached (Motion::shift, Motion::angle); the forces of the current step are kept, the new
+  /// surface velocity acts from the next force evaluation. InvariantError for a bad index.
+  void set_wall_motion(std::size_t i, const Motion& motion);
+  void set_mesh_motion(std::size_t i, const Motion& motion);
+  /// Removes every body (free sphere or pair, with its spheres) for which remove(body index)
+  /// is true, keeping the contact histories of the others, and rebuilds the neighbour list.
+  /// Returns the number of bodies removed. A checkpoint written afterwards only loads into a
+  /// Simulation that removed the same bodies.
+  std::size_t remove_bodies(const std::function<bool(std::size_t body)>& remove);
+
   struct Impl;
 
 private:

@@ -9,12 +9,16 @@
 namespace demcal::engine {
 
 /// Prescribed rigid motion, active for start <= t < end:
-///   origin(t)   = origin0 + velocity (t' - start),   t' = clamp(t, start, end)
-///   angle(t)    = angular_velocity (t' - start) about the unit axis through origin(t)
+///   origin(t)   = origin0 + offset + velocity (t' - start),   t' = clamp(t, start, end)
+///   angle(t)    = angle0 + angular_velocity (t' - start) about the unit axis through origin(t)
 ///   v_surf(x,t) = velocity + angular_velocity axis x (x - origin(t))   (zero outside the window)
-/// Units: m/s, rad/s. The rotation axis direction is fixed in space.
+/// Units: m/s, rad/s. The rotation axis direction is fixed in space. offset and angle0 are the
+/// displacement [m] and rotation [rad] already reached when the motion starts, so a protocol of
+/// several phases (Simulation::set_wall_motion) continues from where the previous phase ended.
 struct Motion {
   Vec3 velocity{};
+  Vec3 offset{};
+  double angle0 = 0.0;
   double angular_velocity = 0.0;
   Vec3 axis{0.0, 0.0, 1.0};
   Vec3 origin{};
@@ -24,6 +28,9 @@ struct Motion {
   bool moving() const { return norm2(velocity) > 0.0 || angular_velocity != 0.0; }
   double active_time(double t) const;
   bool active(double t) const { return t >= start && t < end && moving(); }
+  /// Displacement of the origin at time t [m] and rotation angle [rad].
+  Vec3 shift(double t) const { return offset + velocity * active_time(t); }
+  double angle(double t) const { return angle0 + angular_velocity * active_time(t); }
 };
 
 enum class WallType { plane, disc, cylinder };

@@ -1,0 +1,135 @@
+// Protocols of several phases: removing bodies mid-run and re-planning wall and mesh motions.
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "demcal/engine/mesh.hpp"
+#include "support.hpp"
+
+using namespace demcal;
+using namespace demcal::engine;
+using nlohmann::json;
+
+namespace {
+
+json settled_bed(const char* shape) {
+  json gen = {{"count", 120},
+              {"material", "p"},
+              {"radius", 2e-3},
+              {"region",
+               {{"type", "cylinder"},
+                {"center", {0, 0, 0}},
+                {"radius", 0.012},
+                {"z_min", 0.003},
+                {"z_max", 0.08}}}};
+  if (std::string(shape) == "pair") {
+    gen["shape"] = "pair";
+    gen["aspect_ratio"] = 1.25;
+  }
+  return {{"domain", {{"min", {-0.02, -0.02, -0.01}}, {"max", {0.02, 0.02, 0.1}}}},
+          {"seed", 3},
+          {"materials",
+           {{{"name", "p"}, {"shear_modulus", 1e6}, {"poisson_ratio", 0.25}, {"density", 1500}},
+            {{"name", "glass"},
+             {"shear_modulus", 2.6e10},
+             {"poisson_ratio", 0.22},
+             {"density", 2500}}}},
+          {"interactions",
+           {{{"materials", {"p", "p"}},
+             {"model", "eepa"},
+             {"restitution", 0.5},
+             {"friction", 0.5},
+             {"rolling_friction", 0.01},
+             {"pull_off_force", -1e-5},
+             {"surface_energy", 0.1}},
+            {{"materials", {"p", "glass"}}, {"restitution", 0.5}, {"friction", 0.3}}}},
+          {"generate", {gen}},
+          {"walls",
+           {{{"name", "base"},
+             {"type", "plane"},
+             {"point", {0, 0, 0}},
+             {"normal", {0, 0, 1}},
+             {"material", "glass"}},
+            {{"name", "vessel"},
+             {"type", "cylinder"},
+             {"point", {0, 0, 0}},
+             {"axis", {0, 0, 1}},
+             {"radius", 0.015},
+             {"material", "glass"}}}},
+          {"time_step", {{"dt", 2e-5}, {"max_contact_fraction", 0.3}}},
+          {"duration", 0.0}};
+}
+
+} // namespace
+
+TEST_CASE("Removing bodies keeps the others and their contact histories", "[physics][protocol]") {
+  for (const char* shape : {"sphere", "pair"}) {
+    INFO(shape);
+    Scenario sc = testing::parse(settled_bed(shape));
+    Simulation sim(sc.setup);
+    SettleOptions so;
+    so.kinetic_energy = 1e-9;
+    so.max_time = 1.5;
+    const SettleResult st = sim.settle(so);
+    REQUIRE(st.run.status == RunStatus::completed);
+    const std::size_t before = sim.bodies().size();
+    double top = 0.0;
+    for (const Vec3& x : sim.bodies().x)
+      top = std::max(top, x.z);
+    const double cut = 0.6 * top;
+    std::size_t above = 0;
+    for (const Vec3& x : sim.bodies().x)
+      above += x.z > cut;
+    REQUIRE(above > 0);
+    const std::size_t removed =
+        sim.remove_bodies([&](std::size_t i) { return sim.bodies().x[i].z > cut; });
+    CHECK(removed == above);
+    CHECK(sim.bodies().size() == before - above);
+    const std::size_t spheres = std::string(shape) == "pair" ? 2 : 1;
+    CHECK(sim.particles().size() == spheres * sim.bodies().size());
+    for (std::size_t i = 0; i < sim.bodies().size(); ++i) {
+      CHECK(sim.bodies().x[i].z <= cut);
+      for (std::size_t c = 0; c < sim.bodies().spheres[i]; ++c)
+        CHECK(sim.particles().body[sim.bodies().slot[i][c]] == i);
+    }
+    // The bed below the cut was at rest with its plastic and tangential histories; kept, they
+    // hold it still. Histories lost would let every cohesive contact spring back at once.
+    const double ke0 = sim.kinetic_energy();
+    const RunSummary r = sim.run(0.05);
+    REQUIRE(r.status == RunStatus::completed);
+    CHECK(sim.kinetic_energy() < 1e-6);
+    CHECK(ke0 < 1e-8);
+    CHECK(sim.remove_bodies([](std::size_t) { return false; }) == 0);
+  }
+}
+
+TEST_CASE("A re-planned motion continues the path without a jump", "[unit][protocol]") {
+  // A helix in two segments (set at run time) lands where one uninterrupted helix does.
+  Motion whole;
+  whole.velocity = {0, 0, -0.01};
+  whole.angular_velocity = 4.0;
+  whole.origin = {0, 0, 0.1};
+  Motion first = whole;
+  first.end = 0.3;
+  Motion second = whole;
+  second.start = 0.3;
+  second.offset = first.shift(0.3);
+  second.angle0 = first.angle(0.3);
+  for (double t : {0.0, 0.1, 0.3, 0.5, 1.2}) {
+    const Motion& m = t < 0.3 ? first : second;
+    CHECK(norm(m.shift(t) - whole.shift(t)) < 1e-15);
+    CHECK(m.angle(t) == Approx(whole.angle(t)).margin(1e-14));
+    const RigidPose a = RigidPose::at(m, t), b = RigidPose::at(whole, t);
+    const Vec3 p{0.02, 0.01, 0.1};
+    CHECK(norm(a.to_world(p) - b.to_world(p)) < 1e-14);
+  }
+  // A wall follows the same closed form.
+  Wall w;
+  w.geometry.type = WallType::plane;
+  w.geometry.point = {0.01, 0, 0.1};
+  w.motion = second;
+  w.place(0.8);
+  Wall ref = w;
+  ref.motion = whole;
+  ref.place(0.8);
+  CHECK(norm(w.current.point - ref.current.point) < 1e-15);
+}

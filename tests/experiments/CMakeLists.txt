@@ -1,0 +1,7 @@
+# Virtual experiments (experiments/): FT4 geometry, kinematics, measurement and protocol.
+demcal_add_test(test_experiments_blade LABEL unit SOURCES test_ft4_blade.cpp
+  LIBS demcal_experiments)
+demcal_add_test(test_experiments_unit LABEL unit SOURCES test_ft4_units.cpp
+  LIBS demcal_experiments)
+demcal_add_test(test_experiments_ft4 LABEL integration SOURCES test_ft4_micro.cpp
+  LIBS demcal_experiments)
