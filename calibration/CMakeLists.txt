@@ -13,7 +13,9 @@ add_library(demcal_calibration
   src/evaluator.cpp
   src/campaign.cpp
   src/summary.cpp
-  src/config.cpp)
+  src/config.cpp
+  src/compare.cpp
+  src/report.cpp)
 add_library(demcal::calibration ALIAS demcal_calibration)
 set_target_properties(demcal_calibration PROPERTIES EXPORT_NAME calibration
   OUTPUT_NAME demcal_calibration)

@@ -28,72 +28,6 @@ namespace {
 
 const char* kUsage = "campaigns run --config FILE.json [--db FILE] [--jobs N] [--json]";
 
-/// Progress on stderr (stdout carries the report): on a terminal a bar with ETA redrawn in place
-/// for each batch of runs; otherwise (a log file, a pipe) one plain line per event.
-class ProgressPrinter {
-public:
-  ProgressPrinter() : tty_(::isatty(STDERR_FILENO) == 1) {}
-
-  void operator()(const calibration::Progress& p) {
-    const bool batch = p.total > 0 && (p.stage == calibration::Progress::Stage::evaluate ||
-                                       p.stage == calibration::Progress::Stage::refine ||
-                                       p.stage == calibration::Progress::Stage::verify);
-    const bool whole = p.stage == calibration::Progress::Stage::plan ||
-                       p.stage == calibration::Progress::Stage::done;
-    const std::string where = whole ? std::string("campaign")
-                                    : "round " + std::to_string(p.round) + " " + to_string(p.stage);
-    if (!tty_) {
-      std::string line = "demcal campaigns run: " + where + ": " + p.message;
-      if (batch && p.done > 0) {
-        line += " [" + std::to_string(p.done) + "/" + std::to_string(p.total);
-        if (p.eta_s && p.done < p.total) line += ", ETA " + clock_text(*p.eta_s);
-        line += "]";
-      }
-      std::fprintf(stderr, "%s\n", line.c_str());
-      std::fflush(stderr);
-      return;
-    }
-    if (!batch) {
-      end_bar();
-      std::fprintf(stderr, "%s: %s\n", where.c_str(), p.message.c_str());
-      return;
-    }
-    // A failure is worth a line of its own above the bar: the bar only counts it.
-    if (p.done < done_) failed_ = 0; // a new batch
-    if (p.failed > failed_) {
-      end_bar();
-      std::fprintf(stderr, "%s: %s\n", where.c_str(), p.message.c_str());
-    }
-    failed_ = p.failed;
-    done_ = p.done;
-    constexpr std::size_t kWidth = 30;
-    const std::size_t filled = p.total ? kWidth * p.done / p.total : kWidth;
-    std::string bar(filled, '#');
-    bar.append(kWidth - filled, '-');
-    std::string line = where + " [" + bar + "] " + std::to_string(p.done) + "/" +
-                       std::to_string(p.total) + " runs";
-    if (p.reused) line += ", " + std::to_string(p.reused) + " reused";
-    if (p.failed) line += ", " + std::to_string(p.failed) + " failed";
-    line += p.eta_s && p.done < p.total ? ", ETA " + clock_text(*p.eta_s)
-                                        : ", " + clock_text(p.elapsed_s) + " elapsed";
-    // \r and clear-to-end-of-line: the bar is redrawn in place.
-    std::fprintf(stderr, "\r%s\033[K", line.c_str());
-    std::fflush(stderr);
-    open_ = p.done < p.total;
-    if (!open_) std::fprintf(stderr, "\n");
-  }
-
-  void end_bar() {
-    if (open_) std::fprintf(stderr, "\n");
-    open_ = false;
-  }
-
-private:
-  bool tty_;
-  bool open_ = false;
-  std::size_t failed_ = 0, done_ = 0; // of the batch last drawn
-};
-
 } // namespace
 
 int cmd_campaigns_run(Args& args) {
@@ -112,7 +46,7 @@ int cmd_campaigns_run(Args& args) {
   // of DEM lab tests here when it is built (docs/calibration.md, "How to add a simulator").
   const calibration::SimulatorRegistry registry = simulator_registry();
   const calibration::CampaignFile file = calibration::read_campaign_file(*config, registry);
-  auto printer = std::make_shared<ProgressPrinter>();
+  auto printer = std::make_shared<CampaignProgressPrinter>("demcal campaigns run");
   const calibration::Campaign campaign = calibration::make_campaign(
       file, static_cast<int>(jobs), [printer](const calibration::Progress& p) { (*printer)(p); });
 

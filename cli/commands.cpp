@@ -8,11 +8,21 @@ const Command kCommands[] = {
      "run a DEM scenario: simulate --scenario FILE.json --out DIR; the FT4 test: simulate ft4 "
      "--material NAME|--params FILE [--tip-speed MM_S] [--fidelity quick] [--seed N] [--out DIR]",
      cmd_simulate},
+#ifdef DEMCAL_HAVE_EXPERIMENTS
+    {"calibrate",
+     "calibrate a material against its FT4 data: calibrate --material NAME [--data FILE] "
+     "[--design pb12] [--surrogate linear] [--fidelity quick] [--jobs N] [--db FILE]",
+     cmd_calibrate},
+#endif
     {"design", "print a DOE plan: design --design KIND --factors FILE.json", cmd_design},
     {"runs", "list, show or export stored runs: runs list|show ID|export [--db FILE]", cmd_runs},
     {"campaigns",
      "list, show or run campaigns: campaigns list|show ID|run --config FILE [--jobs N] [--db FILE]",
      cmd_campaigns},
+    {"compare",
+     "a campaign's surrogate against its simulations: compare [--campaign ID] [--validate N] "
+     "[--db FILE] [--json] [--out DIR]",
+     cmd_compare},
 };
 } // namespace
 

@@ -19,9 +19,13 @@ int cmd_simulate(Args& args);
 int cmd_design(Args& args);
 /// `simulate ft4`: the FT4 Basic Flow Energy test (cmd_simulate_ft4.cpp).
 int cmd_simulate_ft4(Args& args);
+/// `calibrate --material NAME`: the FT4 calibration of a material (cmd_calibrate.cpp).
+int cmd_calibrate(Args& args);
 int cmd_runs(Args& args);
 int cmd_campaigns(Args& args);
 /// `campaigns run`: cmd_campaigns hands its arguments over untouched (cmd_campaign_run.cpp).
 int cmd_campaigns_run(Args& args);
+/// `compare`: a campaign's surrogates against its runs and fresh validation runs (cmd_compare.cpp).
+int cmd_compare(Args& args);
 
 } // namespace demcal::cli

@@ -1,4 +1,4 @@
-add_library(demcal_util src/json_input.cpp src/format.cpp)
+add_library(demcal_util src/json_input.cpp src/format.cpp src/svg.cpp)
 add_library(demcal::util ALIAS demcal_util)
 set_target_properties(demcal_util PROPERTIES EXPORT_NAME util OUTPUT_NAME demcal_util)
 target_include_directories(demcal_util PUBLIC

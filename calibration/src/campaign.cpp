@@ -645,6 +645,7 @@ Summary Campaign::run(db::Store& store) const {
   for (int i = 0; i < options_.replicates; ++i)
     spec.seeds.push_back(options_.seed + i);
   spec.config = config_;
+  spec.simulator = options_.simulator_source;
   s.resumed = store.find_campaign(name_).has_value();
   s.campaign = store.open_campaign(spec);
   store.set_campaign_status(s.campaign, db::CampaignStatus::running);

@@ -122,6 +122,7 @@ CampaignFile parse_campaign(const json& j, const std::string& file,
                               "derived from the configuration)");
   }
   out.simulator = registry.make(root.child("simulator"));
+  o.simulator_source = root.child("simulator").raw();
 
   // The factors, in the format of a factor file, at the top level of the campaign file: the same
   // keys at the same JSON paths, so the factor reader's messages name the right place.

@@ -132,7 +132,8 @@ void to_json(nlohmann::json& j, const CampaignRecord& r) {
        {"config_hash", r.config_hash},
        {"created_at", r.created_at},
        {"updated_at", r.updated_at},
-       {"config", r.config}};
+       {"config", r.config},
+       {"simulator", r.simulator}};
 }
 
 void to_json(nlohmann::json& j, const RunCounts& n) {

@@ -134,6 +134,14 @@ CREATE TABLE calibrations (
 );
 CREATE INDEX calibrations_by_campaign ON calibrations(campaign_id);
 )sql"},
+    // Both columns are outside every hash: the simulator object a campaign was built from (to
+    // rebuild the simulator later; the campaign's identity is its resolved configuration), and
+    // the role of a run a command added to a campaign after its loop (`compare --validate`).
+    {2, "campaigns.simulator, campaign_runs.role",
+     R"sql(
+ALTER TABLE campaigns ADD COLUMN simulator TEXT CHECK (simulator IS NULL OR json_valid(simulator));
+ALTER TABLE campaign_runs ADD COLUMN role TEXT CHECK (role IS NULL OR role <> '');
+)sql"},
 };
 
 struct Header {

@@ -222,7 +222,7 @@ constexpr const char* kEndRunSql =
 
 constexpr const char* kCampaignColumns =
     "SELECT id, name, design, factors, fidelity, seeds, config, config_hash, status, created_at, "
-    "updated_at FROM campaigns ";
+    "updated_at, simulator FROM campaigns ";
 
 CampaignRecord read_campaign(const Connection& c, const Query& q) {
   CampaignRecord r;
@@ -243,6 +243,7 @@ CampaignRecord read_campaign(const Connection& c, const Query& q) {
   r.status = parse_status_column(c, status, parse_campaign_status(status), "campaigns");
   r.created_at = q.text(9);
   r.updated_at = q.text(10);
+  if (!q.is_null(11)) r.simulator = parse_column(c, q.text(11), "campaigns.simulator");
   return r;
 }
 
@@ -353,24 +354,44 @@ CampaignId Store::open_campaign(const CampaignSpec& spec) {
   if (spec.name.empty()) throw InputError("a campaign needs a non-empty name");
   const std::string hash = canonical_hash(campaign_identity(spec));
   Transaction tx(c, "opening a campaign");
+  std::optional<CampaignId> existing;
+  bool has_simulator = false;
   {
-    Query q(c, "SELECT id, config_hash FROM campaigns WHERE name = ?1", "looking up a campaign");
+    Query q(c, "SELECT id, config_hash, simulator IS NOT NULL FROM campaigns WHERE name = ?1",
+            "looking up a campaign");
     q.bind(1, spec.name);
     if (q.step()) {
       if (q.text(1) != hash)
         throw InputError("campaign \"" + spec.name + "\" already exists in store " + c.path() +
                          " with a different configuration; give the new campaign another name");
-      return CampaignId{q.int64(0)}; // nothing written; the transaction rolls back
+      existing = CampaignId{q.int64(0)};
+      has_simulator = q.int64(2) != 0;
     }
+  }
+  if (existing) {
+    // Nothing else is written: a campaign stored before the simulator column existed gets its
+    // simulator object once; a stored one is kept (any object giving this configuration will do).
+    if (has_simulator || spec.simulator.is_null()) return *existing; // the transaction rolls back
+    Query q(c, "UPDATE campaigns SET simulator = ?2 WHERE id = ?1",
+            "storing a campaign's simulator");
+    q.bind(1, existing->value).bind(2, canonical_json(spec.simulator));
+    q.run();
+    tx.commit();
+    return *existing;
   }
   const std::string now = utc_now();
   Query q(c,
           "INSERT INTO campaigns (name, design, factors, fidelity, seeds, config, config_hash, "
-          "status, created_at, updated_at) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, 'running', ?8, ?8)",
+          "status, created_at, updated_at, simulator) "
+          "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, 'running', ?8, ?8, ?9)",
           "inserting a campaign");
   q.bind(1, spec.name).bind(2, spec.design).bind(3, canonical_json(spec.factors));
   q.bind(4, spec.fidelity).bind(5, canonical_json(json(spec.seeds)));
   q.bind(6, canonical_json(spec.config)).bind(7, hash).bind(8, now);
+  if (spec.simulator.is_null())
+    q.bind_null(9);
+  else
+    q.bind(9, canonical_json(spec.simulator));
   q.run();
   const CampaignId id{sqlite3_last_insert_rowid(c.handle())};
   tx.commit();
@@ -645,6 +666,42 @@ std::optional<RunRecord> Store::run(RunId id) const {
   }
   r->responses = load_responses(c, r->id);
   return r;
+}
+
+void Store::set_run_role(CampaignId campaign, RunId run, const std::string& role) {
+  DEMCAL_ASSERT(!role.empty(), "a run role must not be empty");
+  auto& c = impl().conn;
+  Transaction tx(c, "recording a run's role");
+  {
+    Query q(c, "SELECT 1 FROM campaign_runs WHERE campaign_id = ?1 AND run_id = ?2",
+            "looking up a campaign's run");
+    q.bind(1, campaign.value).bind(2, run.value);
+    if (!q.step())
+      throw InvariantError("run " + std::to_string(run.value) + " is not a run of campaign " +
+                           std::to_string(campaign.value) + " in store " + c.path());
+  }
+  {
+    Query q(c,
+            "UPDATE campaign_runs SET role = ?3 WHERE campaign_id = ?1 AND run_id = ?2 AND "
+            "role IS NULL",
+            "recording a run's role");
+    q.bind(1, campaign.value).bind(2, run.value).bind(3, role);
+    q.run();
+  }
+  tx.commit();
+}
+
+std::map<RunId, std::string> Store::run_roles(CampaignId campaign) const {
+  auto& c = impl().conn;
+  Query q(c,
+          "SELECT run_id, role FROM campaign_runs WHERE campaign_id = ?1 AND role IS NOT NULL "
+          "ORDER BY run_id",
+          "reading a campaign's run roles");
+  q.bind(1, campaign.value);
+  std::map<RunId, std::string> out;
+  while (q.step())
+    out[RunId{q.int64(0)}] = q.text(1);
+  return out;
 }
 
 std::vector<RunRecord> Store::runs(const RunFilter& filter, bool with_responses) const {

@@ -1,7 +1,10 @@
 // Registration table of contact laws: one type list, one row per law. Adding a law means writing
 // its struct (contact_laws.hpp) and adding it to RegisteredLaws; the scenario reader, the
-// validation and the kernel factory pick it up by its `name`.
+// validation and the kernel factory pick it up by its `name`. The kernel is instantiated over the
+// whole list, and every material pair uses the law its interaction names.
 #include "demcal/engine/contact_laws.hpp"
+
+#include <algorithm>
 
 #include "demcal/util/error.hpp"
 #include "force_kernel.hpp"
@@ -37,41 +40,31 @@ const Interaction* find_interaction(const std::vector<Material>& mats,
   return nullptr;
 }
 
-/// Params table for one law over all material pairs the run uses.
+/// Params table of one law over the material pairs that use it (law[pair] == index).
 template <class Law>
 std::vector<typename Law::Params> table(const std::vector<Material>& mats,
                                         const std::vector<Interaction>& inter,
-                                        const std::vector<bool>& defined) {
+                                        const std::vector<int>& law, int index) {
   const std::size_t nm = mats.size();
   std::vector<typename Law::Params> out(nm * nm);
   for (std::size_t a = 0; a < nm; ++a)
     for (std::size_t b = 0; b < nm; ++b)
-      if (defined[a * nm + b])
+      if (law[a * nm + b] == index)
         out[a * nm + b] = Law::make(mats[a], mats[b], *find_interaction(mats, inter, a, b));
   return out;
 }
 
-template <class PP, class... Ws>
-std::unique_ptr<ForceKernel> with_wall_law(const std::string& wall_law, LawList<Ws...>,
-                                           const KernelInputs& in) {
-  std::unique_ptr<ForceKernel> out;
-  auto build = [&]<class WL>() {
-    auto k = std::make_unique<ForceKernelT<PP, WL>>(
-        table<PP>(in.materials, in.interactions, in.pp_used),
-        table<WL>(in.materials, in.interactions, in.wall_used), in.materials.size());
-    k->set_defined(in.pp_used, in.wall_used);
-    out = std::move(k);
-  };
-  ((wall_law == Ws::name ? (build.template operator()<Ws>(), 0) : 0), ...);
-  return out;
-}
-
-template <class... Ps>
-std::unique_ptr<ForceKernel> with_pair_law(const std::string& pair_law, const std::string& wall_law,
-                                           LawList<Ps...>, const KernelInputs& in) {
-  std::unique_ptr<ForceKernel> out;
-  ((pair_law == Ps::name ? (out = with_wall_law<Ps>(wall_law, RegisteredLaws{}, in), 0) : 0), ...);
-  return out;
+template <class... Laws>
+std::unique_ptr<ForceKernel> build(LawList<Laws...>, const KernelInputs& in,
+                                   std::vector<int> pair_law, std::vector<int> wall_law) {
+  auto k = std::make_unique<ForceKernelT<Laws...>>(in.materials.size(), pair_law, wall_law,
+                                                   in.energy_budget);
+  int index = 0;
+  ((k->template set_params<Laws>(table<Laws>(in.materials, in.interactions, pair_law, index),
+                                 table<Laws>(in.materials, in.interactions, wall_law, index)),
+    ++index),
+   ...);
+  return k;
 }
 
 } // namespace
@@ -88,10 +81,11 @@ bool is_contact_law(const std::string& name) {
 
 std::unique_ptr<ForceKernel> make_force_kernel(const KernelInputs& in) {
   const std::size_t nm = in.materials.size();
-  // One law for all particle-particle pairs and one for all particle-wall pairs: the law is fixed
-  // for the run, so the contact loop never branches on it.
-  std::string pair_law, wall_law;
-  auto pick = [&](std::string& chosen, const std::vector<bool>& used, const char* what) {
+  const std::vector<std::string> laws = contact_law_names();
+  // Each material pair in use names its law, once per run; the kernel runs every law's own
+  // instantiation of the contact loop over the contacts of that law.
+  auto resolve = [&](const std::vector<bool>& used, const char* what) {
+    std::vector<int> law(nm * nm, -1);
     for (std::size_t a = 0; a < nm; ++a)
       for (std::size_t b = 0; b < nm; ++b) {
         if (!used[a * nm + b]) continue;
@@ -99,22 +93,14 @@ std::unique_ptr<ForceKernel> make_force_kernel(const KernelInputs& in) {
         if (!it)
           throw InputError(std::string("no interaction defined for the ") + what + " pair (" +
                            in.materials[a].name + ", " + in.materials[b].name + ")");
-        if (!chosen.empty() && chosen != it->model)
-          throw InputError(std::string("all ") + what +
-                           " interactions must use one contact model; found \"" + chosen +
-                           "\" and \"" + it->model + "\"");
-        chosen = it->model;
+        const auto named = std::find(laws.begin(), laws.end(), it->model);
+        if (named == laws.end()) throw InputError("unknown contact model \"" + it->model + "\"");
+        law[a * nm + b] = static_cast<int>(named - laws.begin());
       }
+    return law;
   };
-  pick(pair_law, in.pp_used, "particle-particle");
-  pick(wall_law, in.wall_used, "particle-wall");
-  if (pair_law.empty()) pair_law = HertzMindlin::name;
-  if (wall_law.empty()) wall_law = HertzMindlin::name;
-  auto k = with_pair_law(pair_law, wall_law, RegisteredLaws{}, in);
-  if (!k)
-    throw InputError("unknown contact model \"" + (is_contact_law(pair_law) ? wall_law : pair_law) +
-                     "\"");
-  return k;
+  return build(RegisteredLaws{}, in, resolve(in.pp_used, "particle-particle"),
+               resolve(in.wall_used, "particle-wall"));
 }
 
 } // namespace demcal::engine

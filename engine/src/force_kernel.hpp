@@ -1,8 +1,30 @@
 #pragma once
 // The generic contact loop, written once and instantiated per contact law (HOOMD-blue style).
+// ForceKernelT is a template over the registered law list (contact_laws.cpp). Every material pair,
+// particle-particle and particle-wall, names its law once per run, and each loop below is one
+// law's instantiation: nothing branches on the law inside a contact.
+//  - Pairs: when one law serves every particle pair in use, its loop runs over the rows of the
+//    neighbour list. Otherwise, after each list rebuild, the listed pairs are split stably (in list
+//    order) into one CSR range per law, and each range runs its law's instantiation of the same
+//    pair body. Forces always go to the list-aligned pair buffer, so the gather, and hence the
+//    result, does not depend on the split.
+//  - Walls and meshes: per particle material, the walls and meshes are listed per law once per
+//    run; the gather of a sphere runs each law's lists with that law's instantiation (with one wall
+//    law the list is every wall in order, as a single-law loop runs them).
+// Histories are kept per law, aligned with the pair list, walls x spheres and meshes x spheres x
+// kMeshSlots; the entries of contacts that use another law stay empty.
+//
+// Energy budget (docs/physics.md, "Energy budget"), when enabled for the run: every contact keeps
+// a BudgetSlot and adds its work of the step to a ledger per sphere row; rows are summed in fixed
+// blocks and the blocks in order, so the totals, like the forces, do not depend on the threads.
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstdlib>
 #include <limits>
 #include <memory>
+#include <tuple>
+#include <type_traits>
 
 #include "demcal/engine/contact_laws.hpp"
 #include "demcal/util/error.hpp"
@@ -10,71 +32,573 @@
 
 namespace demcal::engine {
 
-template <class PairLaw, class WallLaw> class ForceKernelT final : public ForceKernel {
-public:
-  using PP = typename PairLaw::Params;
-  using PH = typename PairLaw::History;
-  using WP = typename WallLaw::Params;
-  using WH = typename WallLaw::History;
+/// Energy-budget state of one contact: its normal spring and dashpot forces, its tangential force,
+/// its rolling torque and its normal at the last step, for the trapezoidal work of the next one.
+///
+/// Work done on a contact over the step t_n -> t_n+1 [J], with the contact's relative velocity at
+/// the half step (the velocity velocity Verlet drifts with):
+///   W = -(1/2) (F(t_n) . v_rel(t_n geometry) + F(t_n+1) . v_rel(t_n+1 geometry)) dt
+/// (F the force on i), and likewise M_r . w_rel for the rolling torque. Summed over the steps this
+/// is sum_n dt F(t_n) . v_rel(t_n) at the full steps, which is what the kicks give the kinetic
+/// energy, up to the bounded end terms dt^2 |F|^2 / (8 m). The older force is taken with the older
+/// normal: with the newer one, a contact sliding at v_t would turn its normal by v_t dt / d each
+/// step and book a spurious f |v_t|^2 dt^2 / d of one sign, an error of first order in dt. The
+/// rolling torque needs both ends too: where its cap stops a rotation within one step
+/// (contact_laws.hpp), M_r . w_rel at the half step books twice the (1/2) I* w^2 that the stop
+/// removes. When the contact opens, F(t_n+1) = 0.
+struct BudgetSlot {
+  double fs = 0.0, fd = 0.0; // normal spring and dashpot force [N]
+  Vec3 ft{};                 // tangential force on i [N]
+  Vec3 mr{};                 // rolling torque on i [N m]
+  Vec3 n{};                  // unit normal from i towards j
+  /// The same contact seen from the other body: the force and torque on i and the normal change
+  /// sign.
+  void flip() {
+    ft = -ft;
+    mr = -mr;
+    n = -n;
+  }
+};
 
-  ForceKernelT(std::vector<PP> pair_params, std::vector<WP> wall_params, std::size_t n_materials)
-      : pp_(std::move(pair_params)), wp_(std::move(wall_params)), nm_(n_materials) {}
+template <class... Laws> class ForceKernelT final : public ForceKernel {
+public:
+  /// pair_law, wall_law: law index (position in Laws) per materials x materials entry, -1 where
+  /// the pair does not occur. Parameter tables are given per law with set_params.
+  ForceKernelT(std::size_t n_materials, std::vector<int> pair_law, std::vector<int> wall_law,
+               bool energy_budget)
+      : nm_(n_materials), pair_law_(std::move(pair_law)), wall_law_(std::move(wall_law)),
+        budget_(energy_budget), single_pair_(single(pair_law_)), single_wall_(single(wall_law_)) {
+    for_each_law([&]<class Law>() {
+      LawState<Law>& ls = of<Law>();
+      for (int l : pair_law_)
+        ls.pairs = ls.pairs || l == index_of<Law>();
+      for (int l : wall_law_)
+        ls.walls = ls.walls || l == index_of<Law>();
+    });
+    // The law of a run with one law for all pairs also owns an empty list (no pair in use).
+    if (single_pair_ >= 0) with_law(single_pair_, [&]<class Law>() { of<Law>().pairs = true; });
+  }
+
+  /// Parameter tables (materials x materials) of one law, filled where the law is used.
+  template <class Law>
+  void set_params(std::vector<typename Law::Params> pair_params,
+                  std::vector<typename Law::Params> wall_params) {
+    of<Law>().pp = std::move(pair_params);
+    of<Law>().wp = std::move(wall_params);
+  }
 
   void compute(EngineState& s) override {
+    prepare(s);
+    if (budget_)
+      run<true>(s);
+    else
+      run<false>(s);
+  }
+
+  void remap(const NeighborList& old_list, const NeighborList& new_list,
+             const std::vector<std::uint32_t>& order, std::size_t n_walls,
+             std::size_t n_meshes) override {
+    const std::size_t n = order.size();
+    // Spheres may have been removed (Simulation::remove_bodies): the old count can exceed n.
+    const std::size_t n_old = old_list.offset.empty() ? 0 : old_list.offset.size() - 1;
+    // Where each new pair was in the old list: old index + 1, negated when the order of the pair
+    // swapped (it was stored as (min, max) of the old slots: its history is flipped); 0 if new.
+    bool carried = n_old > 0 && budget_;
+    for_each_law([&]<class Law>() { carried = carried || (n_old > 0 && !of<Law>().ph.empty()); });
+    std::vector<std::int64_t> from;
+    if (carried) {
+      from.assign(new_list.pairs(), 0);
+#pragma omp parallel for schedule(static) if (n >= kParallelMin)
+      for (std::size_t a = 0; a < n; ++a) {
+        const std::uint32_t oa = order[a];
+        for (std::uint32_t k = new_list.offset[a]; k < new_list.offset[a + 1]; ++k) {
+          const std::uint32_t ob = order[new_list.j[k]];
+          const bool swapped = ob < oa;
+          const std::int64_t old = swapped ? old_list.find(ob, oa) : old_list.find(oa, ob);
+          if (old >= 0) from[k] = swapped ? -(old + 1) : old + 1;
+        }
+      }
+    }
+    auto carry_pairs = [&](auto& v, bool keep) {
+      std::remove_reference_t<decltype(v)> fresh(keep ? new_list.pairs() : 0);
+      if (keep && !v.empty() && !from.empty()) {
+        const std::size_t np = fresh.size();
+#pragma omp parallel for schedule(static) if (n >= kParallelMin)
+        for (std::size_t k = 0; k < np; ++k) {
+          if (from[k] == 0) continue;
+          auto h = v[static_cast<std::size_t>(std::llabs(from[k]) - 1)];
+          if constexpr (requires { h.flip(); })
+            if (from[k] < 0) h.flip();
+          fresh[k] = h;
+        }
+      }
+      v.swap(fresh);
+    };
+    // Per-sphere slots (walls x spheres x per): the kept spheres carry theirs to the new slots.
+    auto carry_spheres = [&](auto& v, std::size_t groups, std::size_t per, bool keep) {
+      std::remove_reference_t<decltype(v)> fresh(keep ? groups * n * per : 0);
+      if (keep && !v.empty() && v.size() == groups * n_old * per)
+        for (std::size_t g = 0; g < groups; ++g)
+          for (std::size_t a = 0; a < n; ++a)
+            for (std::size_t c = 0; c < per; ++c)
+              fresh[(g * n + a) * per + c] = v[(g * n_old + order[a]) * per + c];
+      v.swap(fresh);
+    };
+    for_each_law([&]<class Law>() {
+      LawState<Law>& ls = of<Law>();
+      carry_pairs(ls.ph, ls.pairs);
+      carry_spheres(ls.wh, n_walls, 1, ls.walls);
+      carry_spheres(ls.mh, n_meshes, kMeshSlots, ls.walls);
+    });
+    if (budget_) {
+      carry_pairs(pb_, true);
+      carry_pairs(pb_open_, true);
+      carry_spheres(wb_, n_walls, 1, true);
+      carry_spheres(wb_open_, n_walls, 1, true);
+      carry_spheres(mb_, n_meshes, kMeshSlots, true);
+    }
+    partition_dirty_ = true;
+  }
+
+  StoredEnergy stored_energy(const EngineState& s) const override {
+    const Particles& p = s.p;
+    const NeighborList& L = s.list;
+    const std::size_t n = p.size();
+    StoredEnergy e;
+    auto add = [&]<class Law>(const typename Law::Params& prm, double delta, double rstar,
+                              const typename Law::History& h) {
+      const double u = Law::elastic_energy(prm, delta, rstar, h);
+      const double ut = Law::tangential_energy(prm, delta, rstar, h);
+      e.total += u;
+      e.tangential += ut;
+      if constexpr (Law::plastic) e.plastic_normal += u - ut;
+    };
+    // A diagnostic, not the contact loop: each contact looks its law up in the table.
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::size_t mi = material(p, i);
+      for (std::uint32_t k = L.offset[i]; k < L.offset[i + 1]; ++k) {
+        const std::uint32_t j = L.j[k];
+        const double delta = p.r[i] + p.r[j] - norm(p.x[j] - p.x[i]);
+        if (delta <= 0.0) continue;
+        const std::size_t pair = mi * nm_ + material(p, j);
+        with_law(pair_law_[pair], [&]<class Law>() {
+          const LawState<Law>& ls = of<Law>();
+          add.template operator()<Law>(ls.pp[pair], delta, p.r[i] * p.r[j] / (p.r[i] + p.r[j]),
+                                       ls.ph[k]);
+        });
+      }
+      for_each_law([&]<class Law>() {
+        const LawState<Law>& ls = of<Law>();
+        if (!ls.walls) return;
+        for (const std::uint32_t w : ls.wall_list[mi]) {
+          const WallContact wc = s.walls[w].closest(p.x[i], p.r[i]);
+          if (!(wc.delta > 0.0)) continue;
+          add.template operator()<Law>(ls.wp[mi * nm_ + wall_material(s.walls[w])], wc.delta,
+                                       p.r[i], ls.wh[w * n + i]);
+        }
+        for (const std::uint32_t q : ls.mesh_list[mi]) {
+          const MeshWall& mw = s.meshes[q];
+          MeshContact found[kMeshSlots];
+          const std::size_t nc = std::min(
+              mw.grid->contacts(mw.pose.to_body(p.x[i]), p.r[i], found, kMeshSlots), kMeshSlots);
+          const auto* slots = ls.mh.data() + (q * n + i) * kMeshSlots;
+          for (std::size_t c = 0; c < nc; ++c) {
+            typename Law::History h{};
+            for (std::size_t o = 0; o < kMeshSlots; ++o)
+              if (slots[o].feature == found[c].feature_id) h = slots[o].h;
+            add.template operator()<Law>(ls.wp[mi * nm_ + wall_material(mw)], found[c].delta,
+                                         p.r[i], h);
+          }
+        }
+      });
+    }
+    return e;
+  }
+
+  void save(std::vector<char>& out) const override {
+    for_each_law([&]<class Law>() {
+      const LawState<Law>& ls = of<Law>();
+      put(out, ls.ph);
+      put(out, ls.wh);
+      put(out, ls.mh);
+    });
+    put(out, pb_);
+    put(out, pb_open_);
+    put(out, wb_);
+    put(out, wb_open_);
+    put(out, mb_);
+  }
+
+  void load(const char*& in, const char* end) override {
+    bool ok = true;
+    for_each_law([&]<class Law>() {
+      LawState<Law>& ls = of<Law>();
+      ok = ok && get(in, end, ls.ph) && get(in, end, ls.wh) && get(in, end, ls.mh);
+    });
+    if (!ok || !get(in, end, pb_) || !get(in, end, pb_open_) || !get(in, end, wb_) ||
+        !get(in, end, wb_open_) || !get(in, end, mb_))
+      throw InputError("checkpoint truncated in the contact histories");
+    partition_dirty_ = true;
+  }
+
+  std::string signature() const override {
+    std::string sig;
+    for_each_law([&]<class Law>() {
+      const LawState<Law>& ls = of<Law>();
+      if (!ls.pairs && !ls.walls) return;
+      if (!sig.empty()) sig.append("+");
+      sig.append(Law::name);
+      if (ls.pairs) sig.append(":pairs");
+      if (ls.walls) sig.append(":walls");
+      sig.append("/").append(std::to_string(sizeof(typename Law::History)));
+    });
+    if (budget_) sig.append("/energy_budget");
+    return sig;
+  }
+
+  std::size_t active_contacts() const override {
+    std::size_t c = 0;
+    for_each_law([&]<class Law>() {
+      const LawState<Law>& ls = of<Law>();
+      for (const auto& h : ls.ph)
+        c += h.active() ? 1 : 0;
+      for (const auto& h : ls.wh)
+        c += h.active() ? 1 : 0;
+      for (const auto& m : ls.mh)
+        c += m.feature != kNoFeature ? 1 : 0;
+    });
+    return c;
+  }
+
+  double min_contact_time(const EngineState& s, double speed) const override {
+    // Smallest radius and mass per particle material; the shortest contact is between the
+    // smallest bodies (t_c ~ m*^(2/5) R*^(-1/5) falls with size).
+    const Particles& p = s.p;
+    std::vector<double> rmin(nm_, std::numeric_limits<double>::infinity()), mmin = rmin;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const std::size_t m = material(p, i);
+      rmin[m] = std::min(rmin[m], p.r[i]);
+      mmin[m] = std::min(mmin[m], p.m[i]);
+    }
+    double tc = std::numeric_limits<double>::infinity();
+    for (std::size_t a = 0; a < nm_; ++a) {
+      if (!std::isfinite(rmin[a])) continue;
+      for (std::size_t b = 0; b < nm_; ++b) {
+        const std::size_t ab = a * nm_ + b;
+        if (!std::isfinite(rmin[b]) || pair_law_[ab] < 0) continue;
+        const double rs = rmin[a] * rmin[b] / (rmin[a] + rmin[b]);
+        const double ms = mmin[a] * mmin[b] / (mmin[a] + mmin[b]);
+        with_law(pair_law_[ab], [&]<class Law>() {
+          tc = std::min(tc, Law::contact_time(of<Law>().pp[ab], rs, ms, speed));
+        });
+      }
+      auto wall_time = [&](int wall_mat) {
+        const std::size_t aw = a * nm_ + static_cast<std::size_t>(wall_mat);
+        if (wall_law_[aw] < 0) return;
+        with_law(wall_law_[aw], [&]<class Law>() {
+          tc = std::min(tc, Law::contact_time(of<Law>().wp[aw], rmin[a], mmin[a], speed));
+        });
+      };
+      for (const Wall& w : s.walls)
+        wall_time(w.material);
+      for (const MeshWall& w : s.meshes)
+        wall_time(w.material);
+    }
+    return tc;
+  }
+
+private:
+  template <class Law> struct LawState {
+    using H = typename Law::History;
+    struct MeshSlot {
+      std::uint64_t feature = kNoFeature;
+      H h{};
+    };
+    std::vector<typename Law::Params> pp, wp; // materials x materials
+    bool pairs = false, walls = false;        // the law serves some particle pair / wall contact
+    std::vector<H> ph;                        // aligned with the neighbour list
+    std::vector<H> wh;                        // walls x spheres
+    std::vector<MeshSlot> mh;                 // meshes x spheres x kMeshSlots
+    // Its pairs when several laws share the particle pairs: CSR over rows, in list order.
+    std::vector<std::uint32_t> rows, row_start, ks;
+    // Per particle material, the walls and the meshes whose contacts use this law (ascending).
+    std::vector<std::vector<std::uint32_t>> wall_list, mesh_list;
+  };
+
+  /// Sphere i's values that the pair body reads once per row.
+  struct Row {
+    Vec3 x, v, w;
+    double r, m, inv_i;
+  };
+
+  template <class Law> static constexpr int index_of() {
+    int i = 0, found = -1;
+    ((std::is_same_v<Law, Laws> ? (found = i++) : i++), ...);
+    return found;
+  }
+  template <class Law> LawState<Law>& of() {
+    return std::get<LawState<Law>>(state_);
+  }
+  template <class Law> const LawState<Law>& of() const {
+    return std::get<LawState<Law>>(state_);
+  }
+  /// f.template operator()<Law>() for every law, in list order.
+  template <class F> static void for_each_law(F&& f) {
+    (f.template operator()<Laws>(), ...);
+  }
+  /// f.template operator()<Law>() for the law at index.
+  template <class F> static void with_law(int index, F&& f) {
+    int i = 0;
+    ((i++ == index ? f.template operator()<Laws>() : void()), ...);
+  }
+  /// The one law all entries in use name; -1 if they name several, 0 if none is in use.
+  static int single(const std::vector<int>& table) {
+    int law = -2;
+    for (int l : table) {
+      if (l < 0) continue;
+      if (law == -2)
+        law = l;
+      else if (l != law)
+        return -1;
+    }
+    return law == -2 ? 0 : law;
+  }
+  static std::size_t material(const Particles& p, std::size_t i) {
+    return static_cast<std::size_t>(p.material[i]);
+  }
+  template <class W> static std::size_t wall_material(const W& w) {
+    return static_cast<std::size_t>(w.material);
+  }
+  /// f(w) for the walls (or meshes) listed; with one wall law for the run (All), for every index
+  /// below count instead, since that law then serves every wall.
+  template <bool All, class F>
+  static void each(const std::vector<std::uint32_t>& list, std::size_t count, F&& f) {
+    if constexpr (All) {
+      for (std::size_t w = 0; w < count; ++w)
+        f(w);
+    } else {
+      for (const std::uint32_t w : list)
+        f(w);
+    }
+  }
+
+  /// Per-run and per-rebuild bookkeeping before a force evaluation: the walls per law (once), the
+  /// split of the pairs per law (after each rebuild or checkpoint load, several laws only).
+  void prepare(const EngineState& s) {
+    if (!lists_built_ || listed_walls_ != s.walls.size() || listed_meshes_ != s.meshes.size()) {
+      for_each_law([&]<class Law>() {
+        LawState<Law>& ls = of<Law>();
+        ls.wall_list.assign(nm_, {});
+        ls.mesh_list.assign(nm_, {});
+        for (std::size_t a = 0; a < nm_; ++a) {
+          for (std::size_t w = 0; w < s.walls.size(); ++w)
+            if (wall_law_[a * nm_ + wall_material(s.walls[w])] == index_of<Law>())
+              ls.wall_list[a].push_back(static_cast<std::uint32_t>(w));
+          for (std::size_t q = 0; q < s.meshes.size(); ++q)
+            if (wall_law_[a * nm_ + wall_material(s.meshes[q])] == index_of<Law>())
+              ls.mesh_list[a].push_back(static_cast<std::uint32_t>(q));
+        }
+      });
+      lists_built_ = true;
+      listed_walls_ = s.walls.size();
+      listed_meshes_ = s.meshes.size();
+    }
+    if (single_pair_ < 0 && partition_dirty_) {
+      const Particles& p = s.p;
+      const NeighborList& L = s.list;
+      for_each_law([&]<class Law>() {
+        LawState<Law>& ls = of<Law>();
+        ls.rows.clear();
+        ls.ks.clear();
+        ls.row_start.assign(1, 0);
+        if (!ls.pairs) return;
+        for (std::size_t i = 0; i < p.size(); ++i) {
+          const std::size_t row = material(p, i) * nm_;
+          for (std::uint32_t k = L.offset[i]; k < L.offset[i + 1]; ++k)
+            if (pair_law_[row + material(p, L.j[k])] == index_of<Law>()) ls.ks.push_back(k);
+          if (ls.ks.size() > ls.row_start.back()) {
+            ls.rows.push_back(static_cast<std::uint32_t>(i));
+            ls.row_start.push_back(static_cast<std::uint32_t>(ls.ks.size()));
+          }
+        }
+      });
+    }
+    partition_dirty_ = false;
+    if (budget_) row_budget_.resize(s.p.size());
+  }
+
+  template <bool B> void run(EngineState& s) {
+    s.pair_force.resize(s.list.pairs());
+    // 1. Pair forces into the pair buffer: each pair is computed once and written to its own slot.
+    if (single_pair_ >= 0) {
+      with_law(single_pair_, [&]<class Law>() { pair_rows<Law, B>(s); });
+    } else {
+      if constexpr (B) std::fill(row_budget_.begin(), row_budget_.end(), EnergyLedger{});
+      for_each_law([&]<class Law>() {
+        if (of<Law>().pairs) pair_ranges<Law, B>(s);
+      });
+    }
+    // 2. Gather per particle in a fixed order, add walls, meshes and gravity.
+    if (single_wall_ >= 0)
+      with_law(single_wall_, [&]<class Law>() { gather<B, Law>(s); });
+    else
+      gather<B, Laws...>(s);
+  }
+
+  /// The last step's half of the work (BudgetSlot) at the relative velocity dv + lever x n_old of
+  /// the contact points (dv of the centres, or of the centre and the wall surface; lever the sum of
+  /// w r_c of the bodies) and the relative spin wrel: the normal dashpot's f_d v_n dt / 2 (v_n =
+  /// v_rel . n > 0 approaching), the work on the tangential element (spring, dashpot and slider)
+  /// -F_t . v_rel dt / 2, rolling resistance's -M_r . w_rel dt / 2 and, for plastic laws, the work
+  /// on the normal spring f_s v_n dt / 2.
+  template <class Law>
+  static void book_old(const BudgetSlot& b, const Vec3& dv, const Vec3& lever, const Vec3& wrel,
+                       double dt, EnergyLedger& acc) {
+    const double h = 0.5 * dt, vn = dot(dv, b.n);
+    acc.normal_damping += h * vn * b.fd;
+    acc.tangential_work -= h * dot(b.ft, dv + cross(lever, b.n));
+    acc.rolling -= h * dot(b.mr, wrel);
+    if constexpr (Law::plastic) acc.spring_work += h * vn * b.fs;
+  }
+  /// Books one contact's step into acc [J] (BudgetSlot, book_old): both halves of the trapezoidal
+  /// work and the tangential dashpot's c_t |v_t|^2 dt while sticking (a rate at the step's force
+  /// and half-step velocity; it only splits the tangential loss between dashpot and friction),
+  /// then keeps this step's forces, torque and normal.
+  template <class Law>
+  static void book(BudgetSlot& b, const ContactForce& cf, const ContactKinematics& c,
+                   const Vec3& dv, const Vec3& lever, const Vec3& mr, const Vec3& wrel,
+                   EnergyLedger& acc) {
+    book_old<Law>(b, dv, lever, wrel, c.dt, acc);
+    const double h = 0.5 * c.dt, vn = dot(c.vrel, c.n);
+    acc.normal_damping += h * vn * cf.fn_damp;
+    acc.tangential_work -= h * dot(cf.ft, c.vrel);
+    acc.rolling -= h * dot(mr, wrel);
+    if constexpr (Law::plastic) acc.spring_work += h * vn * cf.fn_spring;
+    acc.tangential_damping += c.dt * cf.pt_damp;
+    b = {cf.fn_spring, cf.fn_damp, cf.ft, mr, c.n};
+  }
+  /// A contact that opened during the step: the last half step (F(t_n+1) = 0), a clear slot.
+  template <class Law>
+  static void close(BudgetSlot& b, const Vec3& dv, const Vec3& lever, const Vec3& wrel, double dt,
+                    EnergyLedger& acc) {
+    book_old<Law>(b, dv, lever, wrel, dt, acc);
+    b = BudgetSlot{};
+  }
+
+  /// One listed pair (i, j = L.j[k]) with its law: force and both torques into the pair buffer,
+  /// history (and budget slot) updated, the step's work added to acc.
+  template <class Law, bool B>
+  static void pair(const Particles& p, const NeighborList& L, const Row& a,
+                   const typename Law::Params* row, std::uint32_t k, double dt, PairForce* pf,
+                   typename Law::History* hist, BudgetSlot* pb, std::uint8_t* open,
+                   EnergyLedger& acc) {
+    const std::uint32_t j = L.j[k];
+    const Vec3 d = p.x[j] - a.x;
+    const double rsum = a.r + p.r[j];
+    const double d2 = norm2(d);
+    if (d2 >= rsum * rsum) {
+      hist[k] = typename Law::History{};
+      pf[k] = PairForce{};
+      if constexpr (B) {
+        if (open[k]) {
+          close<Law>(pb[k], a.v - p.v[j], a.w * a.r + p.w[j] * p.r[j], a.w - p.w[j], dt, acc);
+          open[k] = 0;
+        }
+      }
+      return;
+    }
+    const double dist = std::sqrt(d2);
+    const double delta = rsum - dist;
+    const Vec3 nrm = d * (1.0 / dist);
+    const double rci = a.r - 0.5 * delta, rcj = p.r[j] - 0.5 * delta;
+    const Vec3 wj = p.w[j];
+    const Vec3 vrel = a.v - p.v[j] + cross(a.w * rci + wj * rcj, nrm);
+    const double mj = p.m[j];
+    const ContactKinematics c{delta, nrm, vrel, a.r * p.r[j] / rsum, a.m * mj / (a.m + mj), dt};
+    const typename Law::Params& prm = row[static_cast<std::size_t>(p.material[j])];
+    const ContactForce cf = Law::eval(prm, c, hist[k]);
+    const Vec3 nxf = cross(nrm, cf.f);
+    const Vec3 wrel = a.w - wj;
+    const Vec3 mr =
+        rolling_torque(prm.mu_r, cf.fn, c.Rstar, wrel, 1.0 / (a.inv_i + p.inv_i[j]), dt);
+    pf[k] = PairForce{cf.f, nxf * rci + mr, nxf * rcj - mr};
+    if constexpr (B) {
+      book<Law>(pb[k], cf, c, a.v - p.v[j], a.w * rci + wj * rcj, mr, wrel, acc);
+      open[k] = 1;
+    }
+  }
+
+  /// All pairs, row by row: the loop of a run whose particle pairs all use Law.
+  template <class Law, bool B> void pair_rows(EngineState& s) {
+    const Particles& p = s.p;
+    const std::size_t n = p.size();
+    const NeighborList& L = s.list;
+    const double dt = s.dt;
+    PairForce* pf = s.pair_force.data();
+    LawState<Law>& ls = of<Law>();
+    typename Law::History* hist = ls.ph.data();
+    const typename Law::Params* prm = ls.pp.data();
+    BudgetSlot* pb = pb_.data();
+    std::uint8_t* open = pb_open_.data();
+    EnergyLedger* rb = row_budget_.data();
+#pragma omp parallel for schedule(dynamic, 256) if (n >= kParallelMin)
+    for (std::size_t i = 0; i < n; ++i) {
+      const Row a{p.x[i], p.v[i], p.w[i], p.r[i], p.m[i], p.inv_i[i]};
+      const typename Law::Params* row = prm + material(p, i) * nm_;
+      [[maybe_unused]] EnergyLedger acc{};
+      for (std::uint32_t k = L.offset[i]; k < L.offset[i + 1]; ++k)
+        pair<Law, B>(p, L, a, row, k, dt, pf, hist, pb, open, acc);
+      if constexpr (B) rb[i] = acc;
+    }
+  }
+
+  /// Law's range of the pairs (several laws share the particle pairs), row by row.
+  template <class Law, bool B> void pair_ranges(EngineState& s) {
+    const Particles& p = s.p;
+    const std::size_t n = p.size();
+    const NeighborList& L = s.list;
+    const double dt = s.dt;
+    PairForce* pf = s.pair_force.data();
+    LawState<Law>& ls = of<Law>();
+    typename Law::History* hist = ls.ph.data();
+    const typename Law::Params* prm = ls.pp.data();
+    BudgetSlot* pb = pb_.data();
+    std::uint8_t* open = pb_open_.data();
+    EnergyLedger* rb = row_budget_.data();
+    const std::uint32_t *rows = ls.rows.data(), *start = ls.row_start.data(), *ks = ls.ks.data();
+    const std::size_t nr = ls.rows.size();
+#pragma omp parallel for schedule(dynamic, 256) if (n >= kParallelMin)
+    for (std::size_t r = 0; r < nr; ++r) {
+      const std::size_t i = rows[r];
+      const Row a{p.x[i], p.v[i], p.w[i], p.r[i], p.m[i], p.inv_i[i]};
+      const typename Law::Params* row = prm + material(p, i) * nm_;
+      [[maybe_unused]] EnergyLedger acc{};
+      for (std::uint32_t q = start[r]; q < start[r + 1]; ++q)
+        pair<Law, B>(p, L, a, row, ks[q], dt, pf, hist, pb, open, acc);
+      if constexpr (B) rb[i] += acc;
+    }
+  }
+
+  /// Per particle in a fixed order: own pairs, partner pairs, then the walls and meshes of each
+  /// law in Ws (each with its law's instantiation) and gravity; wall and mesh reactions and the
+  /// budget summed per fixed-size block, then over the blocks in order.
+  template <bool B, class... Ws> void gather(EngineState& s) {
     Particles& p = s.p;
     const std::size_t n = p.size();
     const NeighborList& L = s.list;
     const double dt = s.dt;
-    s.pair_force.resize(L.pairs());
-    PairForce* pf = s.pair_force.data();
-    PH* hist = ph_.data();
-
-    // 1. Pair forces into the pair buffer: each pair is computed once and written to its own slot.
-#pragma omp parallel for schedule(dynamic, 256) if (n >= kParallelMin)
-    for (std::size_t i = 0; i < n; ++i) {
-      const Vec3 xi = p.x[i], vi = p.v[i], wi = p.w[i];
-      const double ri = p.r[i], mi = p.m[i], inv_ii = p.inv_i[i];
-      const std::size_t row = static_cast<std::size_t>(p.material[i]) * nm_;
-      for (std::uint32_t k = L.offset[i]; k < L.offset[i + 1]; ++k) {
-        const std::uint32_t j = L.j[k];
-        const Vec3 d = p.x[j] - xi;
-        const double rsum = ri + p.r[j];
-        const double d2 = norm2(d);
-        if (d2 >= rsum * rsum) {
-          hist[k] = PH{};
-          pf[k] = PairForce{};
-          continue;
-        }
-        const double dist = std::sqrt(d2);
-        const double delta = rsum - dist;
-        const Vec3 nrm = d * (1.0 / dist);
-        const double rci = ri - 0.5 * delta, rcj = p.r[j] - 0.5 * delta;
-        const Vec3 wj = p.w[j];
-        const Vec3 vrel = vi - p.v[j] + cross(wi * rci + wj * rcj, nrm);
-        const double mj = p.m[j];
-        const ContactKinematics c{delta, nrm, vrel, ri * p.r[j] / rsum, mi * mj / (mi + mj), dt};
-        const PP& prm = pp_[row + static_cast<std::size_t>(p.material[j])];
-        const ContactForce cf = PairLaw::eval(prm, c, hist[k]);
-        const Vec3 nxf = cross(nrm, cf.f);
-        const Vec3 mr =
-            rolling_torque(prm.mu_r, cf.fn, c.Rstar, wi - wj, 1.0 / (inv_ii + p.inv_i[j]), dt);
-        pf[k] = PairForce{cf.f, nxf * rci + mr, nxf * rcj - mr};
-      }
-    }
-
-    // 2. Gather per particle in a fixed order, add walls, meshes and gravity; wall and mesh
-    //    reactions summed per fixed-size block.
+    const PairForce* pf = s.pair_force.data();
     const std::size_t nw = s.walls.size(), nmesh = s.meshes.size(), ns = nw + nmesh;
     const std::size_t nblocks = (n + kBlock - 1) / kBlock;
     s.block_sums.assign(nblocks * ns, WallSums{});
-    WH* wh = wh_.data();
-    MeshSlot* mh = mh_.data();
+    if constexpr (B) block_budget_.assign(nblocks, EnergyLedger{});
     const Vec3 g = s.gravity;
 #pragma omp parallel for schedule(static) if (n >= kParallelMin)
     for (std::size_t b = 0; b < nblocks; ++b) {
       WallSums* sums = s.block_sums.data() + b * ns;
       const std::size_t end = std::min(n, (b + 1) * kBlock);
       MeshContact found[kMeshSlots];
+      [[maybe_unused]] EnergyLedger block{};
       for (std::size_t i = b * kBlock; i < end; ++i) {
         Vec3 f = g * p.mg[i], t{};
         for (std::uint32_t k = L.offset[i]; k < L.offset[i + 1]; ++k) {
@@ -87,69 +611,126 @@ public:
           t += e.tj;
         }
         const double ri = p.r[i];
-        const std::size_t mrow = static_cast<std::size_t>(p.material[i]) * nm_;
-        // One wall-type contact (analytic or mesh) on sphere i; adds the reaction to sums[slot].
-        auto contact = [&](double delta, const Vec3& nrm, const Vec3& point, const Vec3& v_surf,
-                           const Vec3& w_wall, int material, const Vec3& tpoint, WH& h,
-                           WallSums& sum) {
+        const std::size_t mat = material(p, i), mrow = mat * nm_;
+        [[maybe_unused]] EnergyLedger& acc = block;
+        if constexpr (B) block += row_budget_[i];
+        // One wall-type contact (analytic or mesh) on sphere i; adds the reaction to sum.
+        auto contact = [&]<class Law>(double delta, const Vec3& nrm, const Vec3& point,
+                                      const Vec3& v_surf, const Vec3& w_wall, int wall_mat,
+                                      const Vec3& tpoint, typename Law::History& h,
+                                      [[maybe_unused]] BudgetSlot* bs, WallSums& sum) {
           const double rc = ri - 0.5 * delta;
           const Vec3 vrel = p.v[i] + cross(p.w[i] * rc, nrm) - v_surf;
           const ContactKinematics c{delta, nrm, vrel, ri, p.m[i], dt};
-          const WP& prm = wp_[mrow + static_cast<std::size_t>(material)];
-          const ContactForce cf = WallLaw::eval(prm, c, h);
-          const Vec3 mr =
-              rolling_torque(prm.mu_r, cf.fn, ri, p.w[i] - w_wall, 1.0 / p.inv_i[i], dt);
+          const typename Law::Params& prm = of<Law>().wp[mrow + static_cast<std::size_t>(wall_mat)];
+          const ContactForce cf = Law::eval(prm, c, h);
+          const Vec3 wrel = p.w[i] - w_wall;
+          const Vec3 mr = rolling_torque(prm.mu_r, cf.fn, ri, wrel, 1.0 / p.inv_i[i], dt);
           f += cf.f;
           t += cross(nrm, cf.f) * rc + mr;
           sum.f -= cf.f;
           sum.t += cross(point - tpoint, -cf.f) - mr;
+          if constexpr (B) {
+            book<Law>(*bs, cf, c, p.v[i] - v_surf, p.w[i] * rc, mr, wrel, acc);
+            // What the contact gives the particle through the wall's own motion: F . v_surf at
+            // the contact point plus M_r . w_wall (docs/physics.md, "Energy budget").
+            acc.wall_work += dt * (dot(cf.f, v_surf) + dot(mr, w_wall));
+          }
         };
-        for (std::size_t w = 0; w < nw; ++w) {
-          const Wall& wall = s.walls[w];
-          WH& h = wh[w * n + i];
-          const WallContact wc = wall.closest(p.x[i], ri);
-          if (!(wc.delta > 0.0)) {
-            h = WH{};
-            continue;
-          }
-          contact(wc.delta, wc.n, wc.point, wall.surface_velocity(wc.point),
-                  wall.angular_velocity(), wall.material, wall.current_torque_point, h, sums[w]);
-        }
-        for (std::size_t q = 0; q < nmesh; ++q) {
-          const MeshWall& mw = s.meshes[q];
-          MeshSlot* slots = mh + (q * n + i) * kMeshSlots;
-          const std::size_t nc = std::min(
-              mw.grid->contacts(mw.pose.to_body(p.x[i]), ri, found, kMeshSlots), kMeshSlots);
-          // Histories follow their feature; a contact that slid onto a neighbouring feature (the
-          // next triangle, or the shared edge) inherits the spring of the one it came from.
-          MeshSlot next[kMeshSlots];
-          bool used[kMeshSlots] = {false, false, false, false};
-          for (std::size_t c = 0; c < nc; ++c) {
-            next[c] = {found[c].feature_id, WH{}};
-            int match = -1;
-            for (std::size_t o = 0; o < kMeshSlots && match < 0; ++o)
-              if (!used[o] && slots[o].feature == found[c].feature_id) match = static_cast<int>(o);
-            for (std::size_t o = 0; o < kMeshSlots && match < 0; ++o)
-              if (!used[o] && slots[o].feature != kNoFeature &&
-                  mw.grid->mesh().features_touch(slots[o].feature, found[c].feature_id))
-                match = static_cast<int>(o);
-            if (match >= 0) {
-              used[match] = true;
-              next[c].h = slots[match].h;
+        auto walls_of = [&]<class Law>() {
+          LawState<Law>& ls = of<Law>();
+          typename Law::History* wh = ls.wh.data();
+          auto one = [&](const std::size_t w) {
+            const Wall& wall = s.walls[w];
+            typename Law::History& h = wh[w * n + i];
+            BudgetSlot* bs = nullptr;
+            [[maybe_unused]] std::uint8_t* open = nullptr;
+            if constexpr (B) {
+              bs = wb_.data() + w * n + i;
+              open = wb_open_.data() + w * n + i;
             }
-          }
-          for (std::size_t c = 0; c < nc; ++c) {
-            const MeshContact wc = mw.pose.to_world(found[c]);
-            contact(wc.delta, wc.n, wc.point, mw.pose.surface_velocity(wc.point),
-                    mw.pose.angular_velocity(), mw.material, mw.current_torque_point, next[c].h,
-                    sums[nw + q]);
-          }
-          for (std::size_t c = 0; c < kMeshSlots; ++c)
-            slots[c] = c < nc ? next[c] : MeshSlot{};
-        }
+            const WallContact wc = wall.closest(p.x[i], ri);
+            if (!(wc.delta > 0.0)) {
+              h = typename Law::History{};
+              if constexpr (B) {
+                if (*open) {
+                  close<Law>(*bs, p.v[i] - wall.surface_velocity(p.x[i] + bs->n * ri), p.w[i] * ri,
+                             p.w[i] - wall.angular_velocity(), dt, acc);
+                  *open = 0;
+                }
+              }
+              return;
+            }
+            contact.template operator()<Law>(
+                wc.delta, wc.n, wc.point, wall.surface_velocity(wc.point), wall.angular_velocity(),
+                wall.material, wall.current_torque_point, h, bs, sums[w]);
+            if constexpr (B) *open = 1;
+          };
+          each<sizeof...(Ws) == 1>(ls.wall_list[mat], nw, one);
+        };
+        auto meshes_of = [&]<class Law>() {
+          using Slot = typename LawState<Law>::MeshSlot;
+          LawState<Law>& ls = of<Law>();
+          auto one = [&](const std::size_t q) {
+            const MeshWall& mw = s.meshes[q];
+            Slot* slots = ls.mh.data() + (q * n + i) * kMeshSlots;
+            const std::size_t nc = std::min(
+                mw.grid->contacts(mw.pose.to_body(p.x[i]), ri, found, kMeshSlots), kMeshSlots);
+            // Histories follow their feature; a contact that slid onto a neighbouring feature
+            // (the next triangle, or the shared edge) inherits the spring of the one it came from.
+            Slot next[kMeshSlots];
+            bool used[kMeshSlots] = {false, false, false, false};
+            [[maybe_unused]] int came_from[kMeshSlots] = {-1, -1, -1, -1};
+            for (std::size_t c = 0; c < nc; ++c) {
+              next[c] = {found[c].feature_id, typename Law::History{}};
+              int match = -1;
+              for (std::size_t o = 0; o < kMeshSlots && match < 0; ++o)
+                if (!used[o] && slots[o].feature == found[c].feature_id)
+                  match = static_cast<int>(o);
+              for (std::size_t o = 0; o < kMeshSlots && match < 0; ++o)
+                if (!used[o] && slots[o].feature != kNoFeature &&
+                    mw.grid->mesh().features_touch(slots[o].feature, found[c].feature_id))
+                  match = static_cast<int>(o);
+              if (match >= 0) {
+                used[match] = true;
+                next[c].h = slots[match].h;
+                came_from[c] = match;
+              }
+            }
+            BudgetSlot* bslots = nullptr;
+            if constexpr (B) {
+              // Budget slots follow their histories; those left behind belong to opened contacts.
+              bslots = mb_.data() + (q * n + i) * kMeshSlots;
+              BudgetSlot old[kMeshSlots];
+              for (std::size_t o = 0; o < kMeshSlots; ++o) {
+                old[o] = bslots[o];
+                if (used[o] || slots[o].feature == kNoFeature) continue;
+                close<Law>(old[o], p.v[i] - mw.pose.surface_velocity(p.x[i] + old[o].n * ri),
+                           p.w[i] * ri, p.w[i] - mw.pose.angular_velocity(), dt, acc);
+              }
+              for (std::size_t c = 0; c < kMeshSlots; ++c)
+                bslots[c] = c < nc && came_from[c] >= 0
+                                ? old[static_cast<std::size_t>(came_from[c])]
+                                : BudgetSlot{};
+            }
+            for (std::size_t c = 0; c < nc; ++c) {
+              const MeshContact wc = mw.pose.to_world(found[c]);
+              contact.template operator()<Law>(
+                  wc.delta, wc.n, wc.point, mw.pose.surface_velocity(wc.point),
+                  mw.pose.angular_velocity(), mw.material, mw.current_torque_point, next[c].h,
+                  B ? bslots + c : nullptr, sums[nw + q]);
+            }
+            for (std::size_t c = 0; c < kMeshSlots; ++c)
+              slots[c] = c < nc ? next[c] : Slot{};
+          };
+          each<sizeof...(Ws) == 1>(ls.mesh_list[mat], nmesh, one);
+        };
+        (walls_of.template operator()<Ws>(), ...);
+        (meshes_of.template operator()<Ws>(), ...);
         p.f[i] = f;
         p.t[i] = t;
       }
+      if constexpr (B) block_budget_[b] = block;
     }
     for (std::size_t w = 0; w < ns; ++w) {
       Vec3 f{}, t{};
@@ -165,169 +746,26 @@ public:
         s.meshes[w - nw].torque = t;
       }
     }
-  }
-
-  void remap(const NeighborList& old_list, const NeighborList& new_list,
-             const std::vector<std::uint32_t>& order, std::size_t n_walls,
-             std::size_t n_meshes) override {
-    const std::size_t n = order.size();
-    // Spheres may have been removed (Simulation::remove_bodies): the old count can exceed n.
-    const std::size_t n_old = old_list.offset.empty() ? 0 : old_list.offset.size() - 1;
-    std::vector<PH> fresh(new_list.pairs());
-    if (!ph_.empty()) {
-#pragma omp parallel for schedule(static) if (n >= kParallelMin)
-      for (std::size_t a = 0; a < n; ++a) {
-        const std::uint32_t oa = order[a];
-        for (std::uint32_t k = new_list.offset[a]; k < new_list.offset[a + 1]; ++k) {
-          const std::uint32_t ob = order[new_list.j[k]];
-          // The pair was stored as (min, max) of the old slots; flip when the order swapped.
-          const bool swapped = ob < oa;
-          const std::int64_t old = swapped ? old_list.find(ob, oa) : old_list.find(oa, ob);
-          if (old < 0) continue;
-          PH h = ph_[static_cast<std::size_t>(old)];
-          if (swapped) h.flip();
-          fresh[k] = h;
-        }
-      }
+    if constexpr (B) {
+      EnergyLedger step;
+      for (const EnergyLedger& e : block_budget_)
+        step += e;
+      if (s.book_energy) s.energy += step;
     }
-    ph_.swap(fresh);
-    std::vector<WH> wfresh(n_walls * n);
-    if (!wh_.empty() && wh_.size() == n_walls * n_old)
-      for (std::size_t w = 0; w < n_walls; ++w)
-        for (std::size_t a = 0; a < n; ++a)
-          wfresh[w * n + a] = wh_[w * n_old + order[a]];
-    wh_.swap(wfresh);
-    std::vector<MeshSlot> mfresh(n_meshes * n * kMeshSlots);
-    if (!mh_.empty() && mh_.size() == n_meshes * n_old * kMeshSlots)
-      for (std::size_t q = 0; q < n_meshes; ++q)
-        for (std::size_t a = 0; a < n; ++a)
-          for (std::size_t c = 0; c < kMeshSlots; ++c)
-            mfresh[(q * n + a) * kMeshSlots + c] = mh_[(q * n_old + order[a]) * kMeshSlots + c];
-    mh_.swap(mfresh);
   }
 
-  double elastic_energy(const EngineState& s) const override {
-    const Particles& p = s.p;
-    const NeighborList& L = s.list;
-    double e = 0.0;
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      for (std::uint32_t k = L.offset[i]; k < L.offset[i + 1]; ++k) {
-        const std::uint32_t j = L.j[k];
-        const double delta = p.r[i] + p.r[j] - norm(p.x[j] - p.x[i]);
-        if (delta <= 0.0) continue;
-        const PP& prm = pp_[static_cast<std::size_t>(p.material[i]) * nm_ +
-                            static_cast<std::size_t>(p.material[j])];
-        e += PairLaw::elastic_energy(prm, delta, p.r[i] * p.r[j] / (p.r[i] + p.r[j]), ph_[k]);
-      }
-      for (std::size_t w = 0; w < s.walls.size(); ++w) {
-        const WallContact wc = s.walls[w].closest(p.x[i], p.r[i]);
-        if (!(wc.delta > 0.0)) continue;
-        const WP& prm = wp_[static_cast<std::size_t>(p.material[i]) * nm_ +
-                            static_cast<std::size_t>(s.walls[w].material)];
-        e += WallLaw::elastic_energy(prm, wc.delta, p.r[i], wh_[w * p.size() + i]);
-      }
-      for (std::size_t q = 0; q < s.meshes.size(); ++q) {
-        const MeshWall& mw = s.meshes[q];
-        MeshContact found[kMeshSlots];
-        const std::size_t nc = std::min(
-            mw.grid->contacts(mw.pose.to_body(p.x[i]), p.r[i], found, kMeshSlots), kMeshSlots);
-        const WP& prm = wp_[static_cast<std::size_t>(p.material[i]) * nm_ +
-                            static_cast<std::size_t>(mw.material)];
-        for (std::size_t c = 0; c < nc; ++c) {
-          const MeshSlot* slots = mh_.data() + (q * p.size() + i) * kMeshSlots;
-          WH h{};
-          for (std::size_t o = 0; o < kMeshSlots; ++o)
-            if (slots[o].feature == found[c].feature_id) h = slots[o].h;
-          e += WallLaw::elastic_energy(prm, found[c].delta, p.r[i], h);
-        }
-      }
-    }
-    return e;
-  }
-
-  void save(std::vector<char>& out) const override {
-    put(out, ph_);
-    put(out, wh_);
-    put(out, mh_);
-  }
-
-  void load(const char*& in, const char* end) override {
-    if (!get(in, end, ph_) || !get(in, end, wh_) || !get(in, end, mh_))
-      throw InputError("checkpoint truncated in the contact histories");
-  }
-
-  std::string signature() const override {
-    return std::string(PairLaw::name) + "/" + WallLaw::name + "/" + std::to_string(sizeof(PH)) +
-           "/" + std::to_string(sizeof(WH));
-  }
-
-  std::size_t active_contacts() const override {
-    std::size_t c = 0;
-    for (const PH& h : ph_)
-      c += h.active() ? 1 : 0;
-    for (const WH& h : wh_)
-      c += h.active() ? 1 : 0;
-    for (const MeshSlot& m : mh_)
-      c += m.feature != kNoFeature ? 1 : 0;
-    return c;
-  }
-
-  double min_contact_time(const EngineState& s, double speed) const override {
-    // Smallest radius and mass per particle material; the shortest contact is between the
-    // smallest bodies (t_c ~ m*^(2/5) R*^(-1/5) falls with size).
-    const Particles& p = s.p;
-    std::vector<double> rmin(nm_, std::numeric_limits<double>::infinity()), mmin = rmin;
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      const auto m = static_cast<std::size_t>(p.material[i]);
-      rmin[m] = std::min(rmin[m], p.r[i]);
-      mmin[m] = std::min(mmin[m], p.m[i]);
-    }
-    double tc = std::numeric_limits<double>::infinity();
-    for (std::size_t a = 0; a < nm_; ++a) {
-      if (!std::isfinite(rmin[a])) continue;
-      for (std::size_t b = 0; b < nm_; ++b) {
-        if (!std::isfinite(rmin[b]) || !pp_defined(a, b)) continue;
-        const double rs = rmin[a] * rmin[b] / (rmin[a] + rmin[b]);
-        const double ms = mmin[a] * mmin[b] / (mmin[a] + mmin[b]);
-        tc = std::min(tc, PairLaw::contact_time(pp_[a * nm_ + b], rs, ms, speed));
-      }
-      auto wall_time = [&](int material) {
-        const auto wm = static_cast<std::size_t>(material);
-        if (wall_defined(a, wm))
-          tc = std::min(tc, WallLaw::contact_time(wp_[a * nm_ + wm], rmin[a], mmin[a], speed));
-      };
-      for (const Wall& w : s.walls)
-        wall_time(w.material);
-      for (const MeshWall& w : s.meshes)
-        wall_time(w.material);
-    }
-    return tc;
-  }
-
-  void set_defined(std::vector<bool> pp_def, std::vector<bool> wall_def) {
-    pp_def_ = std::move(pp_def);
-    wall_def_ = std::move(wall_def);
-  }
-
-private:
-  bool pp_defined(std::size_t a, std::size_t b) const {
-    return pp_def_[a * nm_ + b];
-  }
-  bool wall_defined(std::size_t a, std::size_t b) const {
-    return wall_def_[a * nm_ + b];
-  }
-
-  std::vector<PP> pp_;
-  std::vector<WP> wp_;
   std::size_t nm_;
-  std::vector<bool> pp_def_, wall_def_;
-  std::vector<PH> ph_; // aligned with the neighbour list
-  std::vector<WH> wh_; // walls x particles
-  struct MeshSlot {
-    std::uint64_t feature = kNoFeature;
-    WH h{};
-  };
-  std::vector<MeshSlot> mh_; // meshes x particles x kMeshSlots
+  std::vector<int> pair_law_, wall_law_; // materials x materials: law index, -1 unused
+  bool budget_;
+  int single_pair_, single_wall_; // the one law of all pairs / all wall contacts, -1 if several
+  std::tuple<LawState<Laws>...> state_;
+  bool lists_built_ = false, partition_dirty_ = true;
+  std::size_t listed_walls_ = 0, listed_meshes_ = 0;
+  // Energy budget: slots aligned with the pair list, walls x spheres, meshes x spheres x slots;
+  // per-step scratch per sphere row and per block.
+  std::vector<BudgetSlot> pb_, wb_, mb_;
+  std::vector<std::uint8_t> pb_open_, wb_open_; // the slot holds a contact of the last step
+  std::vector<EnergyLedger> row_budget_, block_budget_;
 };
 
 } // namespace demcal::engine

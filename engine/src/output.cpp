@@ -56,7 +56,10 @@ Recorder::Recorder(const std::string& dir, const Scenario& sc, double dt)
     vtk_ = std::make_unique<VtkSeries>(dir + "/vtk", "snapshot", vo);
   }
   if (opt_.energy_steps > 0)
-    energy_.reset(open_csv(dir + "/energy.csv", "t,kinetic,rotational,elastic,potential,total"));
+    energy_.reset(open_csv(dir + "/energy.csv",
+                           "t,kinetic,rotational,elastic,potential,total,normal_damping,"
+                           "tangential_damping,friction,rolling,plastic,dissipated,wall_work,"
+                           "residual"));
 }
 
 Recorder::~Recorder() = default;
@@ -92,10 +95,40 @@ void Recorder::observe(const Simulation& sim) {
     sim.save_checkpoint(dir_ + "/checkpoint.bin");
   if (energy_ && step % opt_.energy_steps == 0) {
     const Energies e = sim.energies();
-    std::fprintf(energy_.get(), "%s,%.15g,%.15g,%.15g,%.15g,%.15g\n", t.c_str(), e.kinetic,
+    std::fprintf(energy_.get(), "%s,%.15g,%.15g,%.15g,%.15g,%.15g", t.c_str(), e.kinetic,
                  e.rotational, e.elastic, e.potential, e.total());
+    // The budget columns stay empty when the run does not book it (energy_budget off).
+    if (e.budget)
+      std::fprintf(energy_.get(), ",%.15g,%.15g,%.15g,%.15g,%.15g,%.15g,%.15g,%.15g\n",
+                   e.normal_damping, e.tangential_damping, e.friction, e.rolling, e.plastic,
+                   e.dissipated(), e.wall_work, e.residual());
+    else
+      std::fprintf(energy_.get(), ",,,,,,,,\n");
   }
 }
+
+namespace {
+/// The energies and their budget (docs/scenario.md): closure is |residual| relative to the energy
+/// the budget moved (dissipated plus the magnitude of the wall work).
+nlohmann::json energies_json(const Energies& e) {
+  nlohmann::json j = {{"kinetic", e.kinetic}, {"rotational", e.rotational},
+                      {"elastic", e.elastic}, {"potential", e.potential},
+                      {"total", e.total()},   {"budget", e.budget}};
+  if (!e.budget) return j;
+  const double moved = e.dissipated() + std::abs(e.wall_work);
+  j["initial"] = e.initial;
+  j["dissipated"] = {{"normal_damping", e.normal_damping},
+                     {"tangential_damping", e.tangential_damping},
+                     {"friction", e.friction},
+                     {"rolling", e.rolling},
+                     {"plastic", e.plastic},
+                     {"total", e.dissipated()}};
+  j["wall_work"] = e.wall_work;
+  j["residual"] = e.residual();
+  j["closure"] = moved > 0.0 ? std::abs(e.residual()) / moved : 0.0;
+  return j;
+}
+} // namespace
 
 nlohmann::json summary_json(const Simulation& sim, const RunSummary& run) {
   const TimeStepReport& ts = sim.time_step_report();
@@ -117,12 +150,7 @@ nlohmann::json summary_json(const Simulation& sim, const RunSummary& run) {
           {"steps", run.steps},
           {"simulated_time", run.time},
           {"wall_time", run.wall_seconds},
-          {"energies",
-           {{"kinetic", run.energies.kinetic},
-            {"rotational", run.energies.rotational},
-            {"elastic", run.energies.elastic},
-            {"potential", run.energies.potential},
-            {"total", run.energies.total()}}},
+          {"energies", energies_json(run.energies)},
           {"particles", sim.bodies().size()},
           {"spheres", sim.particles().size()},
           {"threads", run.threads},

@@ -550,13 +550,14 @@ Scenario parse_scenario(const nlohmann::json& j, const std::string& file) {
   const JsonNode root(j, file);
   root.allow_keys({"name", "description", "seed", "threads", "domain", "gravity", "materials",
                    "interactions", "particles", "generate", "walls", "time_step", "settle",
-                   "duration", "neighbor", "failure", "output"});
+                   "duration", "neighbor", "failure", "output", "energy_budget"});
   Scenario sc;
   SimulationSetup& st = sc.setup;
   sc.name = root.string("name", "scenario");
   if (root.has("description")) (void)root.string("description");
   sc.seed = static_cast<std::uint64_t>(root.integer("seed", 0, (1LL << 62), 1));
   st.threads = static_cast<int>(root.integer("threads", 0, 1024, 0));
+  st.energy_budget = root.boolean("energy_budget", false);
   {
     const JsonNode d = root.child("domain");
     d.allow_keys({"min", "max"});

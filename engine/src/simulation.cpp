@@ -48,6 +48,7 @@ struct Simulation::Impl {
   double skin = 0.0;
   double ke_limit = 0.0;
   int threads = 1;
+  bool energy_budget = false;
 
   void rebuild();
   void place_spheres(std::size_t body);
@@ -152,6 +153,7 @@ KernelInputs kernel_inputs(const SimulationSetup& st) {
     for (const MeshWall& w : st.meshes)
       in.wall_used[a * nm + static_cast<std::size_t>(w.material)] = true;
   }
+  in.energy_budget = st.energy_budget;
   return in;
 }
 
@@ -331,6 +333,7 @@ Simulation::Simulation(SimulationSetup st) : impl_(std::make_unique<Impl>()) {
   m.nb_opt = st.neighbor;
   m.fail_opt = st.failure;
   m.threads = st.threads > 0 ? st.threads : omp_get_num_procs();
+  m.energy_budget = st.energy_budget;
 
   const Particles& p = m.s.p;
   double rmin = std::numeric_limits<double>::infinity(), rmax = 0.0;
@@ -362,6 +365,9 @@ Simulation::Simulation(SimulationSetup st) : impl_(std::make_unique<Impl>()) {
   m.rebuild();
   m.kernel->compute(m.s);
   m.reduce_and_kick(0.0);
+  // The energy budget is measured from this state (the first force evaluation books nothing).
+  m.s.stored_initial = m.kernel->stored_energy(m.s);
+  m.s.energy_initial = energies().total();
 }
 
 Simulation::~Simulation() = default;
@@ -491,7 +497,10 @@ void Simulation::step() {
     w.place(m.s.time);
   const double half_skin = 0.5 * m.skin;
   if (max_d2 > half_skin * half_skin) m.rebuild();
+  // Only a force evaluation that ends a time step books its work into the energy budget.
+  m.s.book_energy = true;
   m.kernel->compute(m.s);
+  m.s.book_energy = false;
   m.reduce_and_kick(h);
   ++m.s.step;
 }
@@ -588,7 +597,8 @@ const NeighborList& Simulation::neighbor_list() const {
 
 namespace {
 constexpr char kCheckpointMagic[8] = {'D', 'E', 'M', 'C', 'A', 'L', 'C', 'K'};
-constexpr std::uint32_t kCheckpointVersion = 1;
+// Version 2: contact histories per contact law, energy-budget slots and totals.
+constexpr std::uint32_t kCheckpointVersion = 2;
 
 void put_particles(std::vector<char>& o, const Particles& p) {
   put(o, p.x), put(o, p.v), put(o, p.w), put(o, p.f), put(o, p.t), put(o, p.r), put(o, p.m);
@@ -626,6 +636,7 @@ void Simulation::save_checkpoint(const std::string& path) const {
   const NeighborList& L = m.s.list;
   put(o, L.offset), put(o, L.j), put(o, L.t_offset), put(o, L.t_pair), put(o, L.x0);
   put_value(o, L.skin), put_value(o, L.builds);
+  put_value(o, m.s.energy), put_value(o, m.s.energy_initial), put_value(o, m.s.stored_initial);
   m.kernel->save(o);
   const std::string tmp = path + ".tmp";
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
@@ -669,7 +680,9 @@ void Simulation::load_checkpoint(const std::string& path) {
   if (!get_value(in, end, dt) || !get_value(in, end, time) || !get_value(in, end, step) ||
       !get_particles(in, end, next.p) || !get_bodies(in, end, bodies) || !get(in, end, L.offset) ||
       !get(in, end, L.j) || !get(in, end, L.t_offset) || !get(in, end, L.t_pair) ||
-      !get(in, end, L.x0) || !get_value(in, end, L.skin) || !get_value(in, end, L.builds))
+      !get(in, end, L.x0) || !get_value(in, end, L.skin) || !get_value(in, end, L.builds) ||
+      !get_value(in, end, next.energy) || !get_value(in, end, next.energy_initial) ||
+      !get_value(in, end, next.stored_initial))
     fail("truncated");
   if (dt != m.s.dt || next.p.size() != m.s.p.size() || bodies.size() != m.b.size() ||
       L.skin != m.skin)
@@ -682,6 +695,9 @@ void Simulation::load_checkpoint(const std::string& path) {
   m.s.dt = dt;
   m.s.time = time;
   m.s.step = step;
+  m.s.energy = next.energy;
+  m.s.energy_initial = next.energy_initial;
+  m.s.stored_initial = next.stored_initial;
   for (Wall& w : m.s.walls)
     w.place(time);
   for (MeshWall& w : m.s.meshes)
@@ -745,6 +761,11 @@ std::size_t Simulation::remove_bodies(const std::function<bool(std::size_t body)
   }
   const std::size_t removed = b.size() - keep_bodies.size();
   if (removed == 0) return 0;
+  // The budget: what the removed bodies take along (their kinetic, rotational and potential
+  // energy and the energy stored in their contacts) is booked as removed, and the stored energy
+  // of reference moves with it, so friction and plasticity do not change by the removal.
+  const Energies before = energies();
+  const StoredEnergy stored_before = m.kernel->stored_energy(m.s);
   // Spheres keep their relative slot order (order[new] = old), so the kernel can carry the
   // histories of the kept ones across exactly as at a rebuild.
   std::vector<std::uint32_t> order;
@@ -768,6 +789,10 @@ std::size_t Simulation::remove_bodies(const std::function<bool(std::size_t body)
   m.kernel->remap(old, m.s.list, order, m.s.walls.size(), m.s.meshes.size());
   m.kernel->compute(m.s);
   m.reduce_and_kick(0.0);
+  const StoredEnergy stored_after = m.kernel->stored_energy(m.s);
+  m.s.stored_initial.tangential -= stored_before.tangential - stored_after.tangential;
+  m.s.stored_initial.plastic_normal -= stored_before.plastic_normal - stored_after.plastic_normal;
+  m.s.energy_removed += before.total() - energies().total();
   return removed;
 }
 
@@ -783,7 +808,24 @@ Energies Simulation::energies() const {
         b.spherical(i) ? 0.5 * b.inertia[i].x * norm2(b.w[i]) : 0.5 * dot(b.w[i], b.L[i]);
     e.potential -= b.m[i] * dot(m.s.gravity, b.x[i]);
   }
-  e.elastic = m.kernel->elastic_energy(m.s);
+  const StoredEnergy u = m.kernel->stored_energy(m.s);
+  e.elastic = u.total;
+  e.initial = m.s.energy_initial;
+  e.removed = m.s.energy_removed;
+  e.budget = m.energy_budget;
+  if (e.budget) {
+    // The kernel books the dashpots and rolling directly and the work done on the tangential
+    // elements and on plastic normal springs; what of that work is not stored now (relative to
+    // t = 0) was lost to friction or plasticity (docs/physics.md, "Energy budget").
+    const EnergyLedger& l = m.s.energy;
+    e.normal_damping = l.normal_damping;
+    e.tangential_damping = l.tangential_damping;
+    e.rolling = l.rolling;
+    e.friction =
+        l.tangential_work - l.tangential_damping - (u.tangential - m.s.stored_initial.tangential);
+    e.plastic = l.spring_work - (u.plastic_normal - m.s.stored_initial.plastic_normal);
+    e.wall_work = l.wall_work;
+  }
   return e;
 }
 

@@ -66,6 +66,31 @@ template <class T> bool get_value(const char*& in, const char* end, T& v) {
   return true;
 }
 
+/// Energy-budget accounts [J] (docs/physics.md, "Energy budget"), as increments of one step (per
+/// sphere row, per block) and as totals since t = 0 (EngineState::energy): the dissipation of the
+/// normal dashpots, of the tangential dashpots while sticking and of rolling resistance; the work
+/// the bodies did on the tangential elements (spring, dashpot, slider) and on the normal springs
+/// of plastic laws (Law::plastic); the work of moving walls and meshes on the particles.
+struct EnergyLedger {
+  double normal_damping = 0.0, tangential_damping = 0.0, rolling = 0.0;
+  double tangential_work = 0.0, spring_work = 0.0, wall_work = 0.0;
+  EnergyLedger& operator+=(const EnergyLedger& o) {
+    normal_damping += o.normal_damping;
+    tangential_damping += o.tangential_damping;
+    rolling += o.rolling;
+    tangential_work += o.tangential_work;
+    spring_work += o.spring_work;
+    wall_work += o.wall_work;
+    return *this;
+  }
+};
+
+/// Energy stored in the contacts [J]: all of it, the tangential springs' part, and the normal part
+/// of contacts whose law is plastic.
+struct StoredEnergy {
+  double total = 0.0, tangential = 0.0, plastic_normal = 0.0;
+};
+
 struct EngineState {
   Particles p;
   std::vector<Wall> walls;
@@ -78,19 +103,27 @@ struct EngineState {
   double dt = 0.0;
   double time = 0.0;
   long step = 0;
+  // Energy budget: totals since t = 0, the state at t = 0 they are measured from, and whether the
+  // current force evaluation ends a time step (only then are its increments booked).
+  EnergyLedger energy;
+  double energy_initial = 0.0;
+  StoredEnergy stored_initial;
+  double energy_removed = 0.0; // energy carried away by removed bodies (Simulation::remove_bodies)
+  bool book_energy = false;
 };
 
 /// Type-erased interface of the templated force loop; one virtual call per step, not per contact.
 class ForceKernel {
 public:
   virtual ~ForceKernel() = default;
-  /// Fills p.f and p.t (contacts, walls, gravity) and the walls' force and torque.
+  /// Fills p.f and p.t (contacts, walls, gravity) and the walls' force and torque. With the energy
+  /// budget, adds this step's increments to s.energy when s.book_energy is set.
   virtual void compute(EngineState& s) = 0;
   /// Carries contact histories from the old list to the new one after a rebuild; order[new] = old.
   virtual void remap(const NeighborList& old_list, const NeighborList& new_list,
                      const std::vector<std::uint32_t>& order, std::size_t n_walls,
                      std::size_t n_meshes) = 0;
-  virtual double elastic_energy(const EngineState& s) const = 0;
+  virtual StoredEnergy stored_energy(const EngineState& s) const = 0;
   /// Contact histories to and from a checkpoint (raw bytes of trivially copyable structs).
   virtual void save(std::vector<char>& out) const = 0;
   virtual void load(const char*& in, const char* end) = 0;

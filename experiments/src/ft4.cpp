@@ -39,6 +39,8 @@ constexpr double kRainfallFraction = 0.25;
 // Solid fraction below which no settled bed of pairs falls (cohesive powders reach about 0.45
 // in DEM): a fill that would not reach the split height even this loosely packed is refused.
 constexpr double kLoosestFraction = 0.35;
+// Apparent solid fraction the fill is sized for (fill_count).
+constexpr double kDensestFraction = 0.8;
 // Contact-time limit of the time step at the fastest impact of the rainfall. The seed runs at
 // 0.2 T_R, which for soft particles is 0.15-0.3 of the EEPA contact time (unloading stiffness
 // k2 = 10 k1 at lambda_p = 0.9) at the 1-3 m/s impacts of the fill and about 0.1-0.15 at the
@@ -67,12 +69,14 @@ long fill_count(const Ft4Options& o, const Ft4Parameters& p) {
     return static_cast<long>(
         std::ceil(o.fill_mass / (p.rho_s * particle_volume(o, pre.particle_radius))));
   if (o.fill_pairs > 0) return o.fill_pairs;
-  // A sphere preset keeps the bed's solid volume: a pair holds about 1.37 spheres' volume.
-  if (o.shape == "sphere")
-    return static_cast<long>(
-        std::lround(static_cast<double>(pre.pairs) * pair_volume(pre.particle_radius, 1.25) /
-                    particle_volume(o, pre.particle_radius)));
-  return pre.pairs;
+  // Enough to reach the split height plus two particle lengths even at an apparent solid
+  // fraction of 0.8: soft, slippery beds compress beyond random close packing (a micro bed of
+  // pairs at mu_pp 0.2 and G = 0.2 MPa settled at 0.74); what lies above is split off.
+  const double r = pre.particle_radius;
+  const double bound = o.shape == "pair" ? r * o.aspect_ratio : r;
+  const double volume = kDensestFraction * std::numbers::pi * o.vessel_radius * o.vessel_radius *
+                        (o.split_height + 4.0 * bound);
+  return static_cast<long>(std::ceil(volume / particle_volume(o, r)));
 }
 
 double blade_half_height(const engine::TriangleMesh& m) {

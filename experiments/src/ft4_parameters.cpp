@@ -13,16 +13,17 @@ namespace demcal::experiments {
 const std::vector<Ft4Preset>& ft4_presets() {
   // Radii and counts follow from the bed: 80 mm of a 50 mm vessel (157 cm^3) at a solid fraction
   // of about 0.5 holds 0.5 * 157 cm^3 / (5.728 r^3) pairs (a pair of aspect ratio 1.25 has the
-  // volume of two spheres less their lens, 5.728 r^3); the fill is about 20 % more, for the
-  // split. Shear moduli are the softest that keep overlaps below about 1 % of the radius under
-  // the blade's loads at each size (docs/ft4.md).
+  // volume of two spheres less their lens, 5.728 r^3); the fill is sized to overfill the vessel
+  // whatever the packing (ft4.cpp), and the split removes the excess. Shear moduli are the softest
+  // that keep overlaps below about 1 % of the radius under the blade's loads at each size
+  // (docs/ft4.md).
   static const std::vector<Ft4Preset> presets = {
-      {"micro", 4.0e-3, 300, 0.5e6, 0.1, false, "tests: a few hundred pairs, seconds"},
-      {"quick", 1.9e-3, 2400, 2.0e6, 0.1, false,
+      {"micro", 4.0e-3, 250, 0.2e6, 0.07, false, "tests: a few hundred pairs, seconds"},
+      {"quick", 1.9e-3, 2200, 1.0e6, 0.07, false,
        "the README main job: about 2000 pairs after the split, minutes on 2 cores"},
-      {"standard", 0.77e-3, 36000, 5.0e6, 0.1, true,
+      {"standard", 0.77e-3, 33000, 5.0e6, 0.07, true,
        "about 30000 pairs after the split, like public LIGGGHTS FT4 models"},
-      {"paper", 0.30e-3, 610000, 10.0e6, 0.1, true,
+      {"paper", 0.30e-3, 560000, 10.0e6, 0.07, true,
        "the seed's scale (particles about 100x the real size), for clusters"},
   };
   return presets;

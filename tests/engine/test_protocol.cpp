@@ -133,3 +133,30 @@ TEST_CASE("A re-planned motion continues the path without a jump", "[unit][proto
   ref.place(0.8);
   CHECK(norm(w.current.point - ref.current.point) < 1e-15);
 }
+
+TEST_CASE("The energy budget still closes after bodies are removed", "[physics][protocol]") {
+  json j = settled_bed("pair");
+  j["energy_budget"] = true;
+  Scenario sc = testing::parse(j);
+  Simulation sim(sc.setup);
+  REQUIRE(sim.run(0.3).status == RunStatus::completed);
+  const Energies e0 = sim.energies();
+  REQUIRE(e0.budget);
+  const double scale = e0.dissipated();
+  REQUIRE(scale > 0.0);
+  const double before = std::abs(e0.residual()) / scale;
+  double top = 0.0;
+  for (const Vec3& x : sim.bodies().x)
+    top = std::max(top, x.z);
+  REQUIRE(sim.remove_bodies([&](std::size_t i) { return sim.bodies().x[i].z > 0.5 * top; }) > 0);
+  const Energies e1 = sim.energies();
+  CHECK(e1.removed > 0.0);
+  // The removal itself books exactly what left: the residual does not move, and neither do the
+  // dissipated terms.
+  CHECK(std::abs(e1.residual() - e0.residual()) < 1e-12 * std::abs(e0.initial) + 1e-15);
+  CHECK(e1.friction == Approx(e0.friction).epsilon(1e-12));
+  CHECK(e1.plastic == Approx(e0.plastic).epsilon(1e-12));
+  REQUIRE(sim.run(0.1).status == RunStatus::completed);
+  const Energies e2 = sim.energies();
+  CHECK(std::abs(e2.residual()) / e2.dissipated() < std::max(2.0 * before, 1e-3));
+}

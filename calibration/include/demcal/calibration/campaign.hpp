@@ -135,6 +135,12 @@ struct Options {
   int replicates = 1;
   OnFailure on_failure = OnFailure::continue_campaign;
 
+  /// The JSON the simulator was built from (a campaign file's "simulator" object; null for a
+  /// simulator built in code). Stored with the campaign, outside its hashed configuration, so that
+  /// `demcal compare --validate` can build the simulator again; not part of the identity (a
+  /// different thread count or trace file builds the same simulator).
+  nlohmann::json simulator_source = nullptr;
+
   // How to run; not part of the campaign's identity (changing them does not change a result).
   /// Worker threads that run simulations concurrently (>= 1).
   int jobs = 1;

@@ -115,6 +115,11 @@ struct CampaignSpec {
   std::string fidelity = {};
   std::vector<std::int64_t> seeds = {};
   nlohmann::json config = {}; // the full resolved campaign configuration
+  /// What the simulator was built from (a campaign file's "simulator" object), so that it can be
+  /// built again later (`demcal compare --validate`); null when unknown. Not part of the identity:
+  /// two objects that build the same simulator (a different thread count, a trace file) are the
+  /// same campaign.
+  nlohmann::json simulator = nullptr;
 };
 
 struct CampaignRecord {
@@ -125,7 +130,8 @@ struct CampaignRecord {
   std::string fidelity;
   std::vector<std::int64_t> seeds;
   nlohmann::json config;
-  std::string config_hash; // canonical hash of the spec without its name
+  nlohmann::json simulator; // CampaignSpec::simulator as first stored; null when unknown
+  std::string config_hash;  // canonical hash of the spec without its name and simulator
   CampaignStatus status = CampaignStatus::running;
   std::string created_at;
   std::string updated_at;

@@ -17,6 +17,7 @@
 // Store per thread (any number of them may be open on the same file).
 #include <chrono>
 #include <cstddef>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -126,6 +127,14 @@ public:
   /// and returns how many. Call it only when no other live process works on that campaign: a
   /// running row cannot tell a live process from a killed one.
   std::size_t mark_interrupted(std::optional<CampaignId> campaign, const std::string& reason);
+
+  /// Records the role a run plays in a campaign it is linked to (plan_run or begin_run linked it),
+  /// e.g. "validation" for the runs `demcal compare --validate` adds to a finished campaign. The
+  /// campaign loop records none: its runs' roles follow from its surrogates and calibrations. A
+  /// role already recorded for the pair is kept. InvariantError when the run is not linked.
+  void set_run_role(CampaignId campaign, RunId run, const std::string& role);
+  /// run -> role, for the runs of `campaign` that have one.
+  std::map<RunId, std::string> run_roles(CampaignId campaign) const;
 
   /// The done run with this configuration hash, with its responses.
   std::optional<RunRecord> find_done_run(std::string_view config_hash) const;

@@ -5,10 +5,12 @@
 //   static Params make(const Material&, const Material&, const Interaction&)
 //   static ContactForce eval(const Params&, const ContactKinematics&, History&)
 //   static double elastic_energy(const Params&, double delta, double Rstar, const History&)
+//   static double tangential_energy(const Params&, double delta, double Rstar, const History&)
+//   static constexpr bool plastic  - whether the normal spring dissipates (energy budget)
 //   static double contact_time(const Params&, double Rstar, double mstar, double speed)
-// and the generic, templated contact loop (force_kernel.hpp) is instantiated once per law: the law
-// is chosen once per run, never per contact. To add a law, write such a struct and add one row to
-// the registration table in contact_laws.cpp (see ARCHITECTURE.md).
+// and the generic, templated contact loop (force_kernel.hpp) is instantiated once per law: each
+// material pair's law is chosen once per run, never per contact. To add a law, write such a struct
+// and add one row to the registration table in contact_laws.cpp (see ARCHITECTURE.md).
 #include <cmath>
 #include <numbers>
 #include <string>
@@ -29,11 +31,19 @@ struct ContactKinematics {
   double dt;    // time step [s]
 };
 
-/// Result of a law: the force on i (the force on j is its negative) and the normal force magnitude
-/// f_n (positive when repulsive) that the rolling-resistance torque scales with.
+/// Result of a law: the force on i (the force on j is its negative) and the normal load f_n
+/// (positive when repulsive) that the rolling-resistance torque scales with, plus the parts the
+/// energy budget books separately (force_kernel.hpp, docs/physics.md "Energy budget"): the normal
+/// spring and dashpot forces, f = ft - n (fn_spring + fn_damp) [N], the tangential force ft [N]
+/// and the tangential dashpot's dissipation rate c_t |v_t|^2 while the contact sticks (0 while it
+/// slides, when the whole tangential loss counts as friction) [W].
 struct ContactForce {
   Vec3 f;
   double fn;
+  double fn_spring = 0.0;
+  double fn_damp = 0.0;
+  Vec3 ft{};
+  double pt_damp = 0.0;
 };
 
 /// Damping factor of the Tsuji-type dashpot, 2 sqrt(5/6) |ln e| / sqrt(ln^2 e + pi^2), so that
@@ -51,9 +61,10 @@ inline double dashpot_factor(double e) {
 /// (projected, then rescaled to its previous length, since the contact frame turns with the
 /// bodies), incremented by v_t dt; the force is F_t = -S_t xi - c_t v_t with c_t = beta' sqrt(m*
 /// S_t), and when |F_t| exceeds the Coulomb limit it is scaled to the limit and xi reset to
-/// -(F_t + c_t v_t)/S_t (sliding keeps no excess spring). Returns F_t on i.
+/// -(F_t + c_t v_t)/S_t (sliding keeps no excess spring). Returns F_t on i; damp_power is the
+/// dashpot's dissipation rate c_t |v_t|^2 [W] while sticking and 0 while sliding.
 inline Vec3 tangential_spring(Vec3& xi_hist, const ContactKinematics& c, const Vec3& vt, double st,
-                              double damp, double ft_max) {
+                              double damp, double ft_max, double& damp_power) {
   Vec3 xi = xi_hist;
   const double xi2 = norm2(xi);
   if (xi2 > 0.0) {
@@ -68,6 +79,9 @@ inline Vec3 tangential_spring(Vec3& xi_hist, const ContactKinematics& c, const V
   if (ft2 > ft_max * ft_max) {
     ft = ft2 > 0.0 ? ft * (ft_max / std::sqrt(ft2)) : Vec3{};
     xi = st > 0.0 ? -(ft + vt * ct) * (1.0 / st) : Vec3{};
+    damp_power = 0.0;
+  } else {
+    damp_power = ct * norm2(vt);
   }
   xi_hist = xi;
   return ft;
@@ -115,17 +129,28 @@ struct HertzMindlin {
     const double sn = p.sn_coef * sqrt_rd;
     const double st = p.st_coef * sqrt_rd;
     const double vn = dot(c.vrel, c.n);
-    const double fn = p.kn_coef * sqrt_rd * c.delta + p.damp * std::sqrt(c.mstar * sn) * vn;
+    const double fs = p.kn_coef * sqrt_rd * c.delta;
+    const double fd = p.damp * std::sqrt(c.mstar * sn) * vn;
+    const double fn = fs + fd;
     const Vec3 vt = c.vrel - c.n * vn;
 
-    const Vec3 ft = tangential_spring(h.xi, c, vt, st, p.damp, p.mu * (fn > 0.0 ? fn : 0.0));
-    return {ft - c.n * fn, fn};
+    double pt = 0.0;
+    const Vec3 ft = tangential_spring(h.xi, c, vt, st, p.damp, p.mu * (fn > 0.0 ? fn : 0.0), pt);
+    return {ft - c.n * fn, fn, fs, fd, ft, pt};
   }
+
+  /// The normal spring is elastic: its work is stored, none of it is booked as plasticity.
+  static constexpr bool plastic = false;
 
   /// Stored elastic energy [J]: (8/15) E* sqrt(R*) delta^(5/2) + (1/2) S_t |xi|^2.
   static double elastic_energy(const Params& p, double delta, double Rstar, const History& h) {
     const double sqrt_rd = std::sqrt(Rstar * delta);
     return 0.4 * p.kn_coef * sqrt_rd * delta * delta + 0.5 * p.st_coef * sqrt_rd * norm2(h.xi);
+  }
+
+  /// The tangential spring's part of it, (1/2) S_t |xi|^2 [J].
+  static double tangential_energy(const Params& p, double delta, double Rstar, const History& h) {
+    return 0.5 * p.st_coef * std::sqrt(Rstar * delta) * norm2(h.xi);
   }
 
   /// Hertz contact duration for an impact at the given approach speed [s]:
@@ -262,15 +287,22 @@ struct Eepa {
     }
     const Spring sp = spring(p, c.delta, c.Rstar, loading, h);
     const double vn = dot(c.vrel, c.n);
-    const double fn = sp.f_hys + p.damp * std::sqrt(c.mstar * sp.stiffness) * vn;
+    const double fd = p.damp * std::sqrt(c.mstar * sp.stiffness) * vn;
+    const double fn = sp.f_hys + fd;
     const Vec3 vt = c.vrel - c.n * vn;
 
     const double st = p.ktm * p.n * k1(p, c.Rstar) * power(c.delta, p.n) / c.delta;
     double load = fn + sp.adhesive - p.f0;
     if (load < 0.0) load = 0.0;
-    const Vec3 ft = tangential_spring(h.xi, c, vt, st, p.damp, p.mu * load);
-    return {ft - c.n * fn, load};
+    double pt = 0.0;
+    const Vec3 ft = tangential_spring(h.xi, c, vt, st, p.damp, p.mu * load, pt);
+    return {ft - c.n * fn, load, sp.f_hys, fd, ft, pt};
   }
+
+  /// The hysteretic normal spring dissipates: the work done on it minus what it stores (its
+  /// elastic_energy without the tangential part) is booked as plasticity, adhesive bonds broken
+  /// included (docs/physics.md, "Energy budget").
+  static constexpr bool plastic = true;
 
   /// Energy the contact returns on separating along its current unloading path, pull-off work
   /// included [J]: integral over [0, delta] of f_hys(s) ds with the history frozen, plus the
@@ -302,6 +334,12 @@ struct Eepa {
                  dpn * (delta - dstar));
     const double st = p.ktm * p.n * k1v * power(delta, p.n) / delta;
     return e + 0.5 * st * norm2(h.xi);
+  }
+
+  /// The tangential spring's part of it, (1/2) S_t |xi|^2 with S_t = K_tm n k1 delta^(n-1) [J].
+  static double tangential_energy(const Params& p, double delta, double Rstar, const History& h) {
+    if (delta <= 0.0) return 0.0;
+    return 0.5 * p.ktm * p.n * k1(p, Rstar) * power(delta, p.n) / delta * norm2(h.xi);
   }
 
   /// Shortest contact time: the Hertz contact time with the unloading stiffness k2 = k1/(1 -

@@ -1,9 +1,12 @@
 #pragma once
 // Writers of a scenario run's outputs (contracts, docs/scenario.md):
 //   DIR/summary.json             status, reason, steps, simulated time, wall time, final energies
+//                                and their budget (dissipation per mechanism, wall work, residual)
 //   DIR/particles.csv            t,id,x,y,z,vx,vy,vz,wx,wy,wz (SI, 12 significant digits)
 //   DIR/geometry_<name>.csv      t,fx,fy,fz,tx,ty,tz per wall (force and torque on the wall)
-//   DIR/energy.csv               t,kinetic,rotational,elastic,potential,total (when asked)
+//   DIR/energy.csv               t,kinetic,rotational,elastic,potential,total,normal_damping,
+//                                tangential_damping,friction,rolling,plastic,dissipated,wall_work,
+//                                residual (when asked)
 //   DIR/vtk/snapshot*.vtp, snapshot.pvd  VTK snapshots for ParaView (when asked, docs/vtk.md)
 #include <cstdio>
 #include <memory>

@@ -58,6 +58,10 @@ struct SimulationSetup {
   NeighborOptions neighbor;
   FailureOptions failure;
   int threads = 0; // 0 = all cores (OMP default)
+  /// Book the energy budget (Energies: dissipation per mechanism, wall work) per contact. Off by
+  /// default: it lowers the step rate by 20-30 % (docs/benchmarks.md), and without it the
+  /// contact loop is exactly the one without bookkeeping.
+  bool energy_budget = false;
 };
 
 /// The time step measured against the two limits.
@@ -75,12 +79,36 @@ struct TimeStepReport {
 enum class RunStatus { completed, nan, blowup, lost_particles };
 const char* to_string(RunStatus s);
 
+/// Energies of the system and its energy budget [J] (docs/physics.md, "Energy budget"). The first
+/// four describe the current state; the dissipated terms and the wall work are totals since t = 0,
+/// booked per contact in the force loop when SimulationSetup::energy_budget is set (budget; they
+/// are 0 otherwise). The budget closes:
+///   kinetic + rotational + elastic + potential + dissipated() = initial + wall_work + residual(),
+/// gravity's work being the change of the potential term, and residual() is velocity Verlet's
+/// integration error on the elastic (Hertz) springs, second order in dt: 4.3e-4 of dissipated()
+/// for a frictional bed settling at dt = 0.033 t_c (tests/engine/test_energy_budget.cpp).
 struct Energies {
-  double kinetic = 0.0;    // sum (1/2) m v^2 [J]
-  double rotational = 0.0; // sum (1/2) I w^2 [J]
-  double elastic = 0.0;    // stored in contact springs [J]
-  double potential = 0.0;  // gravitational, -sum m g . x [J]
+  double kinetic = 0.0;            // sum (1/2) m v^2 [J]
+  double rotational = 0.0;         // sum (1/2) I w^2 [J]
+  double elastic = 0.0;            // stored in contact springs (EEPA: adhesive well included) [J]
+  double potential = 0.0;          // gravitational, -sum m g . x [J]
+  double normal_damping = 0.0;     // normal dashpots, sum (f_d . v_n) dt
+  double tangential_damping = 0.0; // tangential dashpots while contacts stick, c_t |v_t|^2 dt
+  double friction = 0.0;  // the rest of the tangential elements' loss: Coulomb slip (and the
+                          // incremental spring's stiffness-change work)
+  double rolling = 0.0;   // rolling resistance, -M_r . w_rel dt
+  double plastic = 0.0;   // hysteresis of plastic normal springs (EEPA), bonds broken included
+  double wall_work = 0.0; // work of moving walls and meshes on the particles
+  double initial = 0.0;   // total() at t = 0
+  double removed = 0.0;   // total() carried away by removed bodies (Simulation::remove_bodies)
+  bool budget = false;    // the dissipated terms and wall_work were booked
   double total() const { return kinetic + rotational + elastic + potential; }
+  double dissipated() const {
+    return normal_damping + tangential_damping + friction + rolling + plastic;
+  }
+  /// What the budget fails to account for [J]:
+  /// total() + dissipated() + removed - (initial + wall_work).
+  double residual() const { return total() + dissipated() + removed - (initial + wall_work); }
 };
 
 struct RunSummary {

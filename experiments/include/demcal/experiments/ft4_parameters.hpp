@@ -27,8 +27,8 @@ namespace demcal::experiments {
 /// Fidelity preset: particle size, count and stiffness chosen together (docs/ft4.md).
 struct Ft4Preset {
   std::string name;
-  double particle_radius = 0.0;   // radius of each sphere of a pair [m]
-  long pairs = 0;                 // paired particles filled into the vessel (before the split)
+  double particle_radius = 0.0; // radius of each sphere of a pair [m]
+  long pairs = 0; // typical pairs in the split bed (documentation; the fill is sized by ft4.cpp)
   double shear_modulus = 0.0;     // particle shear modulus G [Pa]
   double rayleigh_fraction = 0.2; // time step as a fraction of the Rayleigh time (seed: 0.2 T_R)
   bool sweep_split = false;       // split by sweeping the upper vessel (else delete above)
