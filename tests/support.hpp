@@ -52,4 +52,20 @@ inline engine::Scenario parse(const nlohmann::json& j) {
   return engine::parse_scenario(j, "inline.json");
 }
 
+/// The vessel most engine beds settle in: a flat base (the plane z = 0, named "base") and an inner
+/// cylinder wall of `radius` about the z axis ("vessel"), both of `material`.
+inline nlohmann::json vessel_walls(double radius, const std::string& material) {
+  return nlohmann::json::array({{{"name", "base"},
+                                 {"type", "plane"},
+                                 {"point", {0, 0, 0}},
+                                 {"normal", {0, 0, 1}},
+                                 {"material", material}},
+                                {{"name", "vessel"},
+                                 {"type", "cylinder"},
+                                 {"point", {0, 0, 0}},
+                                 {"axis", {0, 0, 1}},
+                                 {"radius", radius},
+                                 {"material", material}}});
+}
+
 } // namespace demcal::testing

@@ -173,17 +173,7 @@ TEST_CASE("A cohesive EEPA bed of 2000 particles at e = 0.5 settles without gain
          {"radius_max", 0.0011},
          {"region",
           {{"type", "box"}, {"min", {-0.015, -0.015, 0.001}}, {"max", {0.015, 0.015, 0.11}}}}}}},
-      {"walls",
-       {{{"name", "base"},
-         {"type", "plane"},
-         {"point", {0, 0, 0}},
-         {"normal", {0, 0, 1}},
-         {"material", "glass"}},
-        {{"name", "vessel"},
-         {"type", "cylinder"},
-         {"point", {0, 0, 0}},
-         {"radius", 0.0195},
-         {"material", "glass"}}}},
+      {"walls", demcal::testing::vessel_walls(0.0195, "glass")},
       {"time_step", 1e-5},
       {"duration", 0.35}};
   const auto sc = demcal::testing::parse(j);

@@ -46,17 +46,7 @@ json bed(double dt) {
                {"radius", 0.018},
                {"z_min", 0.002},
                {"z_max", 0.09}}}}}},
-          {"walls",
-           {{{"name", "base"},
-             {"type", "plane"},
-             {"point", {0, 0, 0}},
-             {"normal", {0, 0, 1}},
-             {"material", "powder"}},
-            {{"name", "vessel"},
-             {"type", "cylinder"},
-             {"point", {0, 0, 0}},
-             {"radius", 0.02},
-             {"material", "powder"}}}},
+          {"walls", testing::vessel_walls(0.02, "powder")},
           {"time_step", {{"dt", dt}, {"force", true}}},
           {"duration", 0.3}};
 }
