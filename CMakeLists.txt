@@ -28,6 +28,22 @@ if(DEMCAL_NATIVE)
 endif()
 
 find_package(OpenMP REQUIRED COMPONENTS CXX)
+# The MPI executor (cluster/, docs/cluster.md) is optional: without MPI the build is complete and
+# `--executor mpi` fails with a message saying so. -DDEMCAL_MPI=OFF builds without it even where
+# MPI is installed. Only the C API is used, found through the C++ compiler (the project enables no
+# C language); MPI_CXX_SKIP_MPICXX keeps the removed MPI-2 C++ bindings out.
+option(DEMCAL_MPI "Build the MPI executor (cluster/) when MPI is found" ON)
+set(DEMCAL_HAVE_MPI OFF)
+if(DEMCAL_MPI)
+  set(MPI_CXX_SKIP_MPICXX ON CACHE BOOL "No MPI C++ bindings (demcal uses the C API)")
+  find_package(MPI COMPONENTS CXX)
+  if(MPI_CXX_FOUND)
+    set(DEMCAL_HAVE_MPI ON)
+  else()
+    message(STATUS "MPI not found: building without the MPI executor (apt-get install openmpi-bin "
+      "libopenmpi-dev)")
+  endif()
+endif()
 find_package(nlohmann_json 3.10 REQUIRED)
 
 # The revision is baked in so every stored run names the code that produced it.
@@ -40,8 +56,10 @@ endif()
 include(GNUInstallDirs)
 
 # Modules in dependency order (DEVELOPERS.md): each is one CMake library.
-set(DEMCAL_ALL_MODULES util engine doe surrogate optimizer db calibration experiments diagnosis)
-set(DEMCAL_MODULES util engine doe surrogate optimizer db calibration experiments diagnosis)
+set(DEMCAL_ALL_MODULES util engine doe surrogate optimizer db calibration cluster experiments
+  diagnosis)
+set(DEMCAL_MODULES util engine doe surrogate optimizer db calibration cluster experiments
+  diagnosis)
 # Developers may build a subset while other modules are in progress: -DDEMCAL_ONLY="util;engine".
 set(DEMCAL_ONLY "" CACHE STRING "Build only these modules (empty: all)")
 if(DEMCAL_ONLY)

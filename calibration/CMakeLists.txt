@@ -3,6 +3,8 @@
 # from it), fit response surfaces, optimise, verify at the optimum with a new simulation, refine.
 # Simulators are behind an abstract interface (simulator.hpp); experiments/ implements the DEM lab
 # tests on the engine. This library therefore never includes or links the engine.
+# Where runs are computed is behind executor.hpp: the local executor (worker threads) is here; the
+# MPI executor is cluster/, so this library needs no MPI headers.
 # The worker threads of --jobs. Build interface only: the installed package config does not look
 # up Threads, and glibc >= 2.34 (Debian 12) has the thread functions in libc itself.
 find_package(Threads REQUIRED)
@@ -11,6 +13,8 @@ add_library(demcal_calibration
   src/simulator.cpp
   src/analytic_simulator.cpp
   src/evaluator.cpp
+  src/executor.cpp
+  src/parallelism.cpp
   src/campaign.cpp
   src/summary.cpp
   src/config.cpp

@@ -3,7 +3,9 @@
 file(GLOB DEMCAL_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(demcal ${DEMCAL_CLI_SOURCES})
 target_include_directories(demcal PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-foreach(module IN ITEMS util engine doe surrogate optimizer db calibration experiments diagnosis)
+# cluster (the MPI executor) exists only when MPI was found: DEMCAL_HAVE_CLUSTER says so.
+foreach(module IN ITEMS util engine doe surrogate optimizer db calibration cluster experiments
+    diagnosis)
   if(TARGET demcal_${module})
     target_link_libraries(demcal PRIVATE demcal_${module})
     string(TOUPPER ${module} MODULE_UPPER)

@@ -1,6 +1,7 @@
-// demcal calibrate --material NAME [--data FILE] [--design pb12|pb20|bbd|ccd|lhs:N]
+// demcal calibrate --material NAME [--data FILE|DIR] [--design pb12|pb20|bbd|ccd|lhs:N]
 //   [--surrogate linear|interaction|quadratic] [--optimizer cobyla|bobyqa|slsqp|direct|ipopt]
-//   [--fidelity quick] [--jobs N] [--db FILE] [--refine K] [--tolerance 3] [--out DIR]
+//   [--fidelity quick] [--jobs N] [--executor local|mpi] [--db FILE] [--refine K] [--tolerance 3]
+//   [--out DIR]
 // Calibrates a material's DEM parameters against its FT4 measurements: the campaign of
 // experiments/ft4_calibration.hpp run by the calibration loop (parsing, wiring, printing only).
 #ifdef DEMCAL_HAVE_EXPERIMENTS
@@ -8,7 +9,6 @@
 #include <filesystem>
 #include <memory>
 #include <string>
-#include <thread>
 
 #include "commands.hpp"
 #include "demcal/calibration/compare.hpp"
@@ -20,6 +20,7 @@
 #include "demcal/util/error.hpp"
 #include "demcal/util/format.hpp"
 #include "demcal/util/json_input.hpp"
+#include "execution.hpp"
 #include "progress.hpp"
 #include "registry.hpp"
 
@@ -28,9 +29,10 @@ namespace demcal::cli {
 namespace {
 
 const char* kUsage =
-    "calibrate --material NAME [--data FILE] [--design pb12|pb20|bbd|ccd|lhs:N] [--surrogate "
+    "calibrate --material NAME [--data FILE|DIR] [--design pb12|pb20|bbd|ccd|lhs:N] [--surrogate "
     "linear|interaction|quadratic] [--optimizer cobyla|bobyqa|slsqp|direct|ipopt] [--fidelity "
-    "quick] [--jobs N] [--db FILE] [--refine K] [--tolerance PERCENT] [--out DIR] [--seed N] "
+    "quick] [--jobs N] [--executor local|mpi] [--db FILE] [--refine K] [--tolerance PERCENT] "
+    "[--out DIR] [--seed N] "
     "[--no-bulk-density] [--json]";
 
 } // namespace
@@ -43,8 +45,7 @@ int cmd_calibrate(Args& args) {
   s.surrogate = args.value("--surrogate", s.surrogate);
   s.optimizer = args.value("--optimizer", s.optimizer);
   s.fidelity = args.value("--fidelity", s.fidelity);
-  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
-  const long long jobs = args.integer("--jobs", cores, 1, 256);
+  const ExecutionArgs exec_args = read_execution_args(args);
   const std::string db_path = args.value("--db", db::kDefaultStorePath);
   s.refine = static_cast<int>(args.integer("--refine", s.refine, 0, 50));
   s.tolerance_percent = args.number("--tolerance", s.tolerance_percent, 1e-6, 100.0);
@@ -56,29 +57,37 @@ int cmd_calibrate(Args& args) {
   if (!material) throw InputError(std::string("calibrate needs --material NAME; usage: ") + kUsage);
   experiments::ft4_preset(s.fidelity);
 
+  // Under MPI every rank gets here and reads the same inputs; only rank 0 goes past serve().
+  Execution exec(exec_args);
   // 1. The target and where it comes from.
   const experiments::MaterialFile m = experiments::load_material(*material);
-  const std::string data_file = data ? *data : m.file;
-  const nlohmann::json data_doc = data ? JsonNode::load_file(*data) : m.json;
-  const experiments::Ft4Measurements meas = experiments::read_ft4_measurements(data_doc, data_file);
-  std::printf("calibrating %s at the %s preset\n", m.name.c_str(), s.fidelity.c_str());
-  for (const std::string& line : experiments::provenance(m, meas))
-    std::printf("  %s\n", line.c_str());
+  const experiments::Ft4Measurements meas = experiments::calibration_targets(m, data);
+  if (exec.primary()) {
+    std::printf("calibrating %s at the %s preset\n", m.name.c_str(), s.fidelity.c_str());
+    for (const std::string& line : experiments::provenance(m, meas))
+      std::printf("  %s\n", line.c_str());
+  }
 
   // 2.-7. The campaign: plan, evaluate (cached in the store), fit, optimise, verify, refine.
   const nlohmann::json doc = experiments::ft4_campaign_document(m, meas, s);
   const calibration::SimulatorRegistry registry = simulator_registry();
-  const calibration::CampaignFile file =
-      calibration::parse_campaign(doc, "calibrate " + m.name, registry);
   auto printer = std::make_shared<CampaignProgressPrinter>("demcal calibrate");
-  const calibration::Campaign campaign = calibration::make_campaign(
-      file, static_cast<int>(jobs), [printer](const calibration::Progress& p) { (*printer)(p); });
-  std::printf("plan: %s design, %zu runs, %s surrogate, %s optimiser, %lld jobs\n",
-              s.design.c_str(), campaign.initial_runs(), s.surrogate.c_str(), s.optimizer.c_str(),
-              jobs);
+  const calibration::ProgressCallback progress = [printer](const calibration::Progress& p) {
+    (*printer)(p);
+  };
+  auto prepare = [&] {
+    return prepare_campaign(doc, "calibrate " + m.name, registry, exec.jobs(),
+                            exec.primary() ? progress : calibration::ProgressCallback{});
+  };
+  if (!exec.primary()) return exec.serve(prepare);
+  const PreparedCampaign prepared = exec.finish(prepare(), progress);
+  const calibration::CampaignFile& file = *prepared.file;
+  std::printf("plan: %s design, %zu runs, %s surrogate, %s optimiser\n", s.design.c_str(),
+              prepared.campaign->initial_runs(), s.surrogate.c_str(), s.optimizer.c_str());
+  std::printf("%s\n", exec.describe(prepared).c_str());
   std::fflush(stdout);
   db::Store store(db_path);
-  const calibration::Summary sum = campaign.run(store);
+  const calibration::Summary sum = prepared.campaign->run(store);
   printer->end_bar();
 
   // 8. The calibrated parameter set, tagged with its preset, for simulate ft4 and the mixer.

@@ -12,6 +12,7 @@ namespace demcal::cli {
 int cmd_simulate(Args& args) {
 #ifdef DEMCAL_HAVE_EXPERIMENTS
   if (args.subcommand("ft4")) return cmd_simulate_ft4(args);
+  if (args.subcommand("mixer")) return cmd_simulate_mixer(args);
 #endif
   const auto scenario = args.value("--scenario");
   const std::string out = args.value("--out", "out");

@@ -6,13 +6,23 @@ namespace {
 const Command kCommands[] = {
     {"simulate",
      "run a DEM scenario: simulate --scenario FILE.json --out DIR; the FT4 test: simulate ft4 "
-     "--material NAME|--params FILE [--tip-speed MM_S] [--fidelity quick] [--seed N] [--out DIR]",
+     "--material NAME|--params FILE [--tip-speed MM_S] [--fidelity quick] [--seed N] [--out DIR]; "
+     "the paddle mixer: simulate mixer --materials A B|"
+     "--powders A.json B.json [--rpm N] [--stops t1,t2,...] [--fidelity quick] [--out DIR]",
      cmd_simulate},
 #ifdef DEMCAL_HAVE_EXPERIMENTS
     {"calibrate",
-     "calibrate a material against its FT4 data: calibrate --material NAME [--data FILE] "
+     "calibrate a material against its FT4 data: calibrate --material NAME [--data FILE|DIR] "
      "[--design pb12] [--surrogate linear] [--fidelity quick] [--jobs N] [--db FILE]",
      cmd_calibrate},
+    {"import",
+     "measured data from CSV: import ft4 --csv FILE --material NAME [--columns MAP] [--out FILE]; "
+     "import mixing --csv FILE --experiment FILE|NAME [--out FILE]",
+     cmd_import},
+    {"export",
+     "measured data to CSV: export ft4 --material NAME [--data FILE|DIR] [--out FILE.csv]; "
+     "export mixing --experiment FILE|NAME [--out FILE.csv]",
+     cmd_export},
 #endif
     {"design", "print a DOE plan: design --design KIND --factors FILE.json", cmd_design},
     {"runs", "list, show or export stored runs: runs list|show ID|export [--db FILE]", cmd_runs},

@@ -19,8 +19,14 @@ int cmd_simulate(Args& args);
 int cmd_design(Args& args);
 /// `simulate ft4`: the FT4 Basic Flow Energy test (cmd_simulate_ft4.cpp).
 int cmd_simulate_ft4(Args& args);
+/// `simulate mixer`: the MLH12 paddle mixer (cmd_simulate_mixer.cpp).
+int cmd_simulate_mixer(Args& args);
 /// `calibrate --material NAME`: the FT4 calibration of a material (cmd_calibrate.cpp).
 int cmd_calibrate(Args& args);
+/// `import ft4|mixing`: measured data from CSV into dataset files (cmd_import.cpp).
+int cmd_import(Args& args);
+/// `export ft4|mixing`: dataset files to the CSV `import` reads (cmd_import.cpp).
+int cmd_export(Args& args);
 int cmd_runs(Args& args);
 int cmd_campaigns(Args& args);
 /// `campaigns run`: cmd_campaigns hands its arguments over untouched (cmd_campaign_run.cpp).

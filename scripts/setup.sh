@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
 # Idempotent set-up on Debian 12: installs the Debian packages demcal needs, then configures and
-# builds Release into build/. Safe to run again; it only installs what is missing.
+# builds Release into build/ (Open MPI for `--executor mpi`, docs/cluster.md; the build works
+# without it). Safe to run again; it only installs what is missing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 PACKAGES=(build-essential cmake ninja-build git pkg-config libeigen3-dev libnlopt-dev
   libnlopt-cxx-dev coinor-libipopt-dev libsqlite3-dev sqlite3 nlohmann-json3-dev catch2
-  clang-format)
+  clang-format openmpi-bin libopenmpi-dev)
 # Peers for the side-by-side benchmarks (bench/); optional for building and testing.
-if [ "${DEMCAL_WITH_PEERS:-0}" = "1" ]; then PACKAGES+=(liggghts openmpi-bin); fi
+if [ "${DEMCAL_WITH_PEERS:-0}" = "1" ]; then PACKAGES+=(liggghts); fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do

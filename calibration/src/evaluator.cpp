@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <thread>
 #include <utility>
 
 #include "demcal/util/error.hpp"
@@ -32,75 +33,13 @@ constexpr auto kBusyPoll = std::chrono::milliseconds(500);
 
 } // namespace
 
-// ---- WorkerPool ------------------------------------------------------------------------------
-
-WorkerPool::WorkerPool(const Simulator& simulator, int threads) : simulator_(simulator) {
-  DEMCAL_ASSERT(threads >= 1, "a worker pool needs at least one thread");
-  for (int i = 0; i < threads; ++i)
-    threads_.emplace_back([this] { work(); });
-}
-
-WorkerPool::~WorkerPool() {
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    closing_ = true;
-    tasks_.clear(); // not started: nobody will commit them, so do not run them
-  }
-  has_task_.notify_all();
-  for (std::thread& t : threads_)
-    t.join();
-}
-
-void WorkerPool::submit(std::size_t task, Parameters parameters, std::int64_t seed) {
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    tasks_.push_back({task, std::move(parameters), seed});
-  }
-  has_task_.notify_one();
-}
-
-WorkerPool::Done WorkerPool::wait() {
-  std::unique_lock<std::mutex> lock(mutex_);
-  has_done_.wait(lock, [this] { return !done_.empty(); });
-  Done d = std::move(done_.front());
-  done_.pop_front();
-  return d;
-}
-
-void WorkerPool::work() {
-  for (;;) {
-    Task t;
-    {
-      std::unique_lock<std::mutex> lock(mutex_);
-      has_task_.wait(lock, [this] { return closing_ || !tasks_.empty(); });
-      if (closing_) return;
-      t = std::move(tasks_.front());
-      tasks_.pop_front();
-    }
-    Done d;
-    d.task = t.task;
-    const auto start = Clock::now();
-    try {
-      d.result = simulator_.run(t.parameters, t.seed);
-      if (d.result.wall_time_s <= 0.0) d.result.wall_time_s = seconds_since(start);
-    } catch (...) {
-      // Never let an exception escape a worker (std::terminate); the committing thread decides.
-      d.error = std::current_exception();
-    }
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      done_.push_back(std::move(d));
-    }
-    has_done_.notify_one();
-  }
-}
-
 // ---- Evaluator -------------------------------------------------------------------------------
 
 Evaluator::Evaluator(const Simulator& simulator, db::Store& store, db::CampaignId campaign,
-                     int jobs, const ProgressCallback& progress, Tally& tally)
-    : simulator_(simulator), store_(store), campaign_(campaign), jobs_(jobs), progress_(progress),
-      tally_(tally), pool_(simulator, jobs) {}
+                     int jobs, const ProgressCallback& progress, Tally& tally, Executor* executor)
+    : simulator_(simulator), store_(store), campaign_(campaign), progress_(progress), tally_(tally),
+      own_(executor ? nullptr : std::make_unique<LocalExecutor>(simulator, jobs)),
+      executor_(executor ? *executor : *own_) {}
 
 std::vector<Observation> Evaluator::evaluate(const std::vector<PlannedRun>& runs,
                                              Progress::Stage stage, int round,
@@ -171,6 +110,7 @@ std::vector<Observation> Evaluator::evaluate(const std::vector<PlannedRun>& runs
                                                          : std::string(" reused from the store")));
   };
 
+  const auto slots = static_cast<std::size_t>(executor_.slots());
   std::size_t next = 0, in_flight = 0;
   bool stop = false;
   std::exception_ptr abort;
@@ -189,7 +129,7 @@ std::vector<Observation> Evaluator::evaluate(const std::vector<PlannedRun>& runs
       return false;
     case db::ClaimOutcome::claimed:
       obs[i].id = c.id;
-      pool_.submit(i, runs[i].parameters, runs[i].seed);
+      executor_.submit({i, runs[i].parameters, runs[i].seed});
       ++in_flight;
       return true;
     }
@@ -251,7 +191,7 @@ std::vector<Observation> Evaluator::evaluate(const std::vector<PlannedRun>& runs
   };
 
   for (;;) {
-    while (!stop && !abort && in_flight < static_cast<std::size_t>(jobs_) && next < n) {
+    while (!stop && !abort && in_flight < slots && next < n) {
       if (!claim(distinct[next])) busy.push_back(distinct[next]);
       ++next;
     }
@@ -263,11 +203,11 @@ std::vector<Observation> Evaluator::evaluate(const std::vector<PlannedRun>& runs
       std::this_thread::sleep_for(kBusyPoll);
       std::vector<std::size_t> still;
       for (std::size_t i : busy)
-        if (in_flight >= static_cast<std::size_t>(jobs_) || stop || !claim(i)) still.push_back(i);
+        if (in_flight >= slots || stop || !claim(i)) still.push_back(i);
       busy = std::move(still);
       continue;
     }
-    WorkerPool::Done d = pool_.wait();
+    RunCompletion d = executor_.wait();
     --in_flight;
     if (d.error) {
       // Not a result: the row is left for a rerun to compute again, and nothing new starts.

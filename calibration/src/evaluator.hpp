@@ -1,20 +1,17 @@
 #pragma once
-// Evaluation of batches of runs: worker threads simulate, the calling thread is the only writer
-// of the store (internal to demcal::calibration).
+// Evaluation of batches of runs: an Executor simulates (worker threads, or the ranks of an MPI
+// job), the calling thread is the only writer of the store (internal to demcal::calibration).
 #include <Eigen/Core>
-#include <condition_variable>
 #include <cstddef>
 #include <cstdint>
-#include <deque>
-#include <exception>
 #include <map>
-#include <mutex>
+#include <memory>
 #include <optional>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "demcal/calibration/campaign.hpp"
+#include "demcal/calibration/executor.hpp"
 #include "demcal/calibration/simulator.hpp"
 #include "demcal/db/records.hpp"
 #include "demcal/db/store.hpp"
@@ -40,43 +37,6 @@ struct Observation {
   bool reused = false;
 };
 
-/// Fixed pool of worker threads running Simulator::run. Tasks go in, results come out in the
-/// order they finish; the pool never touches the store.
-class WorkerPool {
-public:
-  WorkerPool(const Simulator& simulator, int threads);
-  /// Lets the tasks in flight finish (a simulation cannot be cancelled), then joins.
-  ~WorkerPool();
-  WorkerPool(const WorkerPool&) = delete;
-  WorkerPool& operator=(const WorkerPool&) = delete;
-
-  struct Done {
-    std::size_t task = 0;
-    SimulationResult result;
-    std::exception_ptr error; ///< what Simulator::run threw, if it threw
-  };
-
-  void submit(std::size_t task, Parameters parameters, std::int64_t seed);
-  /// Blocks until a submitted task is finished.
-  Done wait();
-
-private:
-  struct Task {
-    std::size_t task;
-    Parameters parameters;
-    std::int64_t seed;
-  };
-  void work();
-
-  const Simulator& simulator_;
-  std::mutex mutex_;
-  std::condition_variable has_task_, has_done_;
-  std::deque<Task> tasks_;
-  std::deque<Done> done_;
-  bool closing_ = false;
-  std::vector<std::thread> threads_;
-};
-
 /// Counters over a whole campaign call.
 struct Tally {
   std::size_t computed = 0, reused = 0, failed = 0;
@@ -84,8 +44,9 @@ struct Tally {
 
 class Evaluator {
 public:
+  /// Runs go to `executor`; nullptr: a LocalExecutor with `jobs` threads owned by the Evaluator.
   Evaluator(const Simulator& simulator, db::Store& store, db::CampaignId campaign, int jobs,
-            const ProgressCallback& progress, Tally& tally);
+            const ProgressCallback& progress, Tally& tally, Executor* executor = nullptr);
 
   /// Evaluates `runs`: records them as planned (pending rows), then claims each in order; stored
   /// results are served, claimed runs go to the workers, and each result is committed here as it
@@ -100,10 +61,10 @@ private:
   const Simulator& simulator_;
   db::Store& store_;
   db::CampaignId campaign_;
-  int jobs_;
   const ProgressCallback& progress_;
   Tally& tally_;
-  WorkerPool pool_;
+  std::unique_ptr<LocalExecutor> own_;
+  Executor& executor_;
 };
 
 } // namespace demcal::calibration::detail

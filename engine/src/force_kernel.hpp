@@ -199,8 +199,8 @@ public:
         for (const std::uint32_t q : ls.mesh_list[mi]) {
           const MeshWall& mw = s.meshes[q];
           MeshContact found[kMeshSlots];
-          const std::size_t nc = std::min(
-              mw.grid->contacts(mw.pose.to_body(p.x[i]), p.r[i], found, kMeshSlots), kMeshSlots);
+          const std::size_t nc =
+              std::min(near_mesh_contacts(s, q, i, found, kMeshSlots), kMeshSlots);
           const auto* slots = ls.mh.data() + (q * n + i) * kMeshSlots;
           for (std::size_t c = 0; c < nc; ++c) {
             typename Law::History h{};
@@ -593,7 +593,9 @@ private:
     s.block_sums.assign(nblocks * ns, WallSums{});
     if constexpr (B) block_budget_.assign(nblocks, EnergyLedger{});
     const Vec3 g = s.gravity;
-#pragma omp parallel for schedule(static) if (n >= kParallelMin)
+    // Dynamic: the blocks near a mesh carry its contact resolution, several times a bulk block's
+    // work (the sums stay per block, so the schedule does not change the result).
+#pragma omp parallel for schedule(dynamic, 1) if (n >= kParallelMin)
     for (std::size_t b = 0; b < nblocks; ++b) {
       WallSums* sums = s.block_sums.data() + b * ns;
       const std::size_t end = std::min(n, (b + 1) * kBlock);
@@ -649,7 +651,8 @@ private:
               bs = wb_.data() + w * n + i;
               open = wb_open_.data() + w * n + i;
             }
-            const WallContact wc = wall.closest(p.x[i], ri);
+            const WallContact wc =
+                s.wall_near[w * n + i] ? wall.closest(p.x[i], ri) : WallContact{0.0, {}, {}};
             if (!(wc.delta > 0.0)) {
               h = typename Law::History{};
               if constexpr (B) {
@@ -674,8 +677,8 @@ private:
           auto one = [&](const std::size_t q) {
             const MeshWall& mw = s.meshes[q];
             Slot* slots = ls.mh.data() + (q * n + i) * kMeshSlots;
-            const std::size_t nc = std::min(
-                mw.grid->contacts(mw.pose.to_body(p.x[i]), ri, found, kMeshSlots), kMeshSlots);
+            const std::size_t nc =
+                std::min(near_mesh_contacts(s, q, i, found, kMeshSlots), kMeshSlots);
             // Histories follow their feature; a contact that slid onto a neighbouring feature
             // (the next triangle, or the shared edge) inherits the spring of the one it came from.
             Slot next[kMeshSlots];

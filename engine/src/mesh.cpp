@@ -1355,6 +1355,44 @@ std::size_t MeshGrid::contacts(const Vec3& x_body, double r, MeshContact* out,
   return resolve_mesh_contacts(mesh_, x_body, r, cand.data(), n, out, max_out, options_);
 }
 
+std::size_t MeshGrid::contacts_among(const Vec3& x_body, double r, const std::uint32_t* candidates,
+                                     std::size_t n_candidates, MeshContact* out,
+                                     std::size_t max_out) const {
+  if (n_candidates == 0) return 0;
+  return resolve_mesh_contacts(mesh_, x_body, r, candidates, n_candidates, out, max_out, options_);
+}
+
+std::size_t MeshGrid::near_faces(const Vec3& x_body, double reach,
+                                 std::vector<std::uint32_t>& out) const {
+  if (!is_finite(x_body) || !std::isfinite(reach) || !(reach > 0.0)) return 0;
+  const double m = reach * (1.0 + 1e-12) + pad_ + 1e-15 * max_abs(x_body);
+  Range rg{};
+  if (!cell_range(x_body - Vec3{m, m, m}, x_body + Vec3{m, m, m}, rg)) return 0;
+  const std::size_t before = out.size();
+  const double reach2 = reach * reach;
+  // Each face once, in the first visited cell of its own range (as in contacts()).
+  for (std::uint32_t k = rg.lo[2]; k <= rg.hi[2]; ++k)
+    for (std::uint32_t j = rg.lo[1]; j <= rg.hi[1]; ++j)
+      for (std::uint32_t i = rg.lo[0]; i <= rg.hi[0]; ++i) {
+        const std::size_t c = (static_cast<std::size_t>(k) * dims_[1] + j) * dims_[0] + i;
+        for (std::uint32_t h = cell_start_[c]; h < cell_start_[c + 1]; ++h) {
+          const std::uint32_t f = cell_faces_[h];
+          const auto& first = face_first_cell_[f];
+          if (std::max(first[0], rg.lo[0]) != i || std::max(first[1], rg.lo[1]) != j ||
+              std::max(first[2], rg.lo[2]) != k)
+            continue;
+          const auto& t = mesh_.faces[f];
+          const Vec3& a = mesh_.vertices[t[0]];
+          const double sd = dot(x_body - a, mesh_.normals[f]);
+          if (sd >= reach || sd <= -reach) continue;
+          const TrianglePoint cp =
+              closest_point_on_triangle(x_body, a, mesh_.vertices[t[1]], mesh_.vertices[t[2]]);
+          if (norm2(cp.point - x_body) < reach2) out.push_back(f);
+        }
+      }
+  return out.size() - before;
+}
+
 void MeshGrid::faces_near(const Vec3& lo, const Vec3& hi, std::vector<std::uint32_t>& out) const {
   out.clear();
   Range rg{};

@@ -586,9 +586,10 @@ Scenario parse_scenario(const nlohmann::json& j, const std::string& file) {
   sc.duration = root.number("duration", Range::non_negative());
   if (root.has("neighbor")) {
     const JsonNode n = root.child("neighbor");
-    n.allow_keys({"skin", "reorder"});
+    n.allow_keys({"skin", "reorder", "mesh_near_lists"});
     st.neighbor.skin = n.number("skin", Range::positive(), 0.0);
     st.neighbor.reorder = n.boolean("reorder", true);
+    st.neighbor.mesh_near_lists = n.boolean("mesh_near_lists", true);
   }
   if (root.has("failure")) {
     const JsonNode f = root.child("failure");

@@ -51,6 +51,9 @@ struct Simulation::Impl {
   bool energy_budget = false;
 
   void rebuild();
+  void build_mesh_near();
+  void mark_walls_near(std::size_t w);
+  bool meshes_moved() const;
   void place_spheres(std::size_t body);
   void reduce_and_kick(double h);
   void apply_threads() const {
@@ -260,36 +263,34 @@ void build_bodies(SimulationSetup& st, Bodies& b) {
   }
 }
 
-/// Free rotation over dt with the angular momentum L fixed (torque-free drift of the splitting):
-/// dq/dt = (1/2) q (0, w_b), w_b = I^-1 q* L q, integrated with one classical Runge-Kutta step and
-/// renormalised. Fourth order, so a symmetric top precesses at (I3 - I1) w3 / I1 to far better
-/// than 0.1 % at DEM time steps, and |L| is conserved exactly since L is only changed by torques.
+/// Free rotation over dt with the angular momentum L fixed (torque-free drift of the splitting) of
+/// a symmetric top, principal moments (I_t, I_t, I_a) about body axes with the symmetry axis e3 =
+/// body z (every non-spherical body here is a pair of equal spheres). Solved exactly (Euler's
+/// symmetric top, e.g. Landau & Lifshitz, Mechanics, section 33): the body turns about the fixed L
+/// at |L| / I_t and about its own axis at Omega = L3 (1/I_a - 1/I_t), L3 = L . e3 constant, so
+///   q(dt) = R_world(L/|L|, |L| dt / I_t) q R_body(e_z, Omega dt),
+/// which satisfies dq/dt = (1/2) q (0, w_b), w_b = I^-1 q* L q, at every instant. Exact
+/// precession and nutation at any step, |L| conserved exactly (L only changes by torques), two
+/// sine-cosine pairs instead of four stages of a Runge-Kutta step.
 Quat rotate_free(const Quat& q, const Vec3& L, const Vec3& inertia, double dt) {
-  // The stage quaternions stay unit to O((w dt)^2): they are used as they are (no square roots
-  // in the stages), and only the result is renormalised.
-  const Vec3 inv{1.0 / inertia.x, 1.0 / inertia.y, 1.0 / inertia.z};
-  auto rate = [&](const Quat& a) {
-    const Vec3 lb = rotate_inverse(a, L);
-    const Quat wq{0.0, lb.x * inv.x, lb.y * inv.y, lb.z * inv.z};
-    const Quat d = a * wq;
-    return Quat{0.5 * d.w, 0.5 * d.x, 0.5 * d.y, 0.5 * d.z};
-  };
-  auto add = [](const Quat& a, const Quat& k, double c) {
-    return Quat{a.w + c * k.w, a.x + c * k.x, a.y + c * k.y, a.z + c * k.z};
-  };
-  const Quat k1 = rate(q), k2 = rate(add(q, k1, 0.5 * dt)), k3 = rate(add(q, k2, 0.5 * dt)),
-             k4 = rate(add(q, k3, dt));
-  const double c = dt / 6.0;
-  return normalized(Quat{q.w + c * (k1.w + 2 * k2.w + 2 * k3.w + k4.w),
-                         q.x + c * (k1.x + 2 * k2.x + 2 * k3.x + k4.x),
-                         q.y + c * (k1.y + 2 * k2.y + 2 * k3.y + k4.y),
-                         q.z + c * (k1.z + 2 * k2.z + 2 * k3.z + k4.z)});
+  const double it = inertia.x, ia = inertia.z;
+  const Vec3 e3 = rotate(q, Vec3{0.0, 0.0, 1.0});
+  const double spin = 0.5 * dt * dot(L, e3) * (1.0 / ia - 1.0 / it); // half angle about e3
+  const Quat body{std::cos(spin), 0.0, 0.0, std::sin(spin)};
+  Quat out = q * body;
+  const double l = norm(L);
+  if (l > 0.0) {
+    const double half = 0.5 * dt * l / it, sh = std::sin(half) / l;
+    out = Quat{std::cos(half), L.x * sh, L.y * sh, L.z * sh} * out;
+  }
+  return normalized(out);
 }
 
-/// World angular velocity w = R I^-1 R^T L.
+/// World angular velocity w = R I^-1 R^T L of the symmetric top: L / I_t + (1/I_a - 1/I_t) L3 e3.
 Vec3 world_omega(const Quat& q, const Vec3& L, const Vec3& inertia) {
-  const Vec3 lb = rotate_inverse(q, L);
-  return rotate(q, Vec3{lb.x / inertia.x, lb.y / inertia.y, lb.z / inertia.z});
+  const double it = inertia.x, ia = inertia.z;
+  const Vec3 e3 = rotate(q, Vec3{0.0, 0.0, 1.0});
+  return L * (1.0 / it) + e3 * (dot(L, e3) * (1.0 / ia - 1.0 / it));
 }
 
 TimeStepReport Simulation::check_time_step(const SimulationSetup& given) {
@@ -334,6 +335,7 @@ Simulation::Simulation(SimulationSetup st) : impl_(std::make_unique<Impl>()) {
   m.fail_opt = st.failure;
   m.threads = st.threads > 0 ? st.threads : omp_get_num_procs();
   m.energy_budget = st.energy_budget;
+  m.s.mesh_near_lists = st.neighbor.mesh_near_lists;
 
   const Particles& p = m.s.p;
   double rmin = std::numeric_limits<double>::infinity(), rmax = 0.0;
@@ -405,7 +407,89 @@ void Simulation::Impl::rebuild() {
   }
   build_neighbor_list(s.p, grid, skin, s.list);
   s.list.builds = old.builds + 1;
+  for (std::size_t w = 0; w < s.walls.size(); ++w)
+    mark_walls_near(w);
+  build_mesh_near();
   kernel->remap(old, s.list, order, s.walls.size(), s.meshes.size());
+}
+
+/// The wall flags of EngineState::wall_near for wall w, from the positions of the last neighbour
+/// build (NeighborList::x0): a sphere stays within skin/2 of them until the next build, so a fixed
+/// wall farther than r + skin from x0 stays more than r + skin/2 away. A wall that moves at all is
+/// near every sphere (its motion can be re-planned at any time: Simulation::set_wall_motion).
+void Simulation::Impl::mark_walls_near(std::size_t w) {
+  const std::size_t n = s.p.size();
+  s.wall_near.resize(s.walls.size() * n);
+  std::uint8_t* flag = s.wall_near.data() + w * n;
+  const Wall& wall = s.walls[w];
+  if (wall.motion.moving()) {
+    std::fill(flag, flag + n, std::uint8_t{1});
+    return;
+  }
+  const std::vector<Vec3>& x0 = s.list.x0;
+#pragma omp parallel for schedule(static) if (n >= kParallelMin)
+  for (std::size_t i = 0; i < n; ++i)
+    flag[i] = wall.closest(x0[i], s.p.r[i] + skin).delta > 0.0 ? 1 : 0;
+}
+
+/// The near lists of every mesh at the current positions and poses (EngineState::mesh_near).
+/// Each thread fills a contiguous range of spheres into its own buffer; the buffers are joined in
+/// range order, so the lists do not depend on the thread count.
+void Simulation::Impl::build_mesh_near() {
+  const Particles& p = s.p;
+  const std::size_t n = p.size();
+  s.mesh_near.resize(s.meshes.size());
+  const int nt = n >= kParallelMin ? threads : 1;
+  std::vector<std::vector<std::uint32_t>> buf(static_cast<std::size_t>(nt));
+  Vec3 lo{}, hi{};
+  if (n > 0) lo = hi = p.x[0];
+  for (const Vec3& x : p.x) {
+    lo = {std::min(lo.x, x.x), std::min(lo.y, x.y), std::min(lo.z, x.z)};
+    hi = {std::max(hi.x, x.x), std::max(hi.y, x.y), std::max(hi.z, x.z)};
+  }
+  for (std::size_t q = 0; q < s.meshes.size(); ++q) {
+    const MeshWall& mw = s.meshes[q];
+    MeshNearList& nl = s.mesh_near[q];
+    nl.pose = mw.pose;
+    nl.lo = lo;
+    nl.hi = hi;
+    nl.start.assign(n + 1, 0);
+#pragma omp parallel num_threads(nt)
+    {
+      const std::size_t t = static_cast<std::size_t>(omp_get_thread_num());
+      const std::size_t first = n * t / static_cast<std::size_t>(nt);
+      const std::size_t last = n * (t + 1) / static_cast<std::size_t>(nt);
+      std::vector<std::uint32_t>& out = buf[t];
+      out.clear();
+      for (std::size_t i = first; i < last; ++i)
+        nl.start[i + 1] = static_cast<std::uint32_t>(
+            mw.grid->near_faces(mw.pose.to_body(p.x[i]), p.r[i] + skin, out));
+    }
+    for (std::size_t i = 0; i < n; ++i)
+      nl.start[i + 1] += nl.start[i];
+    nl.faces.clear();
+    nl.faces.reserve(nl.start[n]);
+    for (const auto& part : buf)
+      nl.faces.insert(nl.faces.end(), part.begin(), part.end());
+  }
+}
+
+/// Whether some mesh has moved a sphere centre of its last near-list build by skin/2 or more in
+/// its body frame. The difference of the two body-frame maps is affine in the world point, so its
+/// length is convex and its maximum over the box of those centres lies at a corner of the box.
+bool Simulation::Impl::meshes_moved() const {
+  const double half_skin = 0.5 * skin;
+  for (std::size_t q = 0; q < s.meshes.size(); ++q) {
+    const RigidPose& now = s.meshes[q].pose;
+    const MeshNearList& nl = s.mesh_near[q];
+    const RigidPose& then = nl.pose;
+    for (int c = 0; c < 8; ++c) {
+      const Vec3 corner{(c & 1) ? nl.hi.x : nl.lo.x, (c & 2) ? nl.hi.y : nl.lo.y,
+                        (c & 4) ? nl.hi.z : nl.lo.z};
+      if (norm(now.to_body(corner) - then.to_body(corner)) >= half_skin) return true;
+    }
+  }
+  return false;
 }
 
 void Simulation::Impl::place_spheres(std::size_t i) {
@@ -496,7 +580,7 @@ void Simulation::step() {
   for (MeshWall& w : m.s.meshes)
     w.place(m.s.time);
   const double half_skin = 0.5 * m.skin;
-  if (max_d2 > half_skin * half_skin) m.rebuild();
+  if (max_d2 > half_skin * half_skin || m.meshes_moved()) m.rebuild();
   // Only a force evaluation that ends a time step books its work into the energy budget.
   m.s.book_energy = true;
   m.kernel->compute(m.s);
@@ -598,7 +682,9 @@ const NeighborList& Simulation::neighbor_list() const {
 namespace {
 constexpr char kCheckpointMagic[8] = {'D', 'E', 'M', 'C', 'A', 'L', 'C', 'K'};
 // Version 2: contact histories per contact law, energy-budget slots and totals.
-constexpr std::uint32_t kCheckpointVersion = 2;
+// Version 3: the meshes' near lists with the poses they were built at (they depend on the
+// positions of the last neighbour-list build, which a restored run cannot recompute).
+constexpr std::uint32_t kCheckpointVersion = 3;
 
 void put_particles(std::vector<char>& o, const Particles& p) {
   put(o, p.x), put(o, p.v), put(o, p.w), put(o, p.f), put(o, p.t), put(o, p.r), put(o, p.m);
@@ -637,6 +723,9 @@ void Simulation::save_checkpoint(const std::string& path) const {
   put(o, L.offset), put(o, L.j), put(o, L.t_offset), put(o, L.t_pair), put(o, L.x0);
   put_value(o, L.skin), put_value(o, L.builds);
   put_value(o, m.s.energy), put_value(o, m.s.energy_initial), put_value(o, m.s.stored_initial);
+  for (const MeshNearList& nl : m.s.mesh_near)
+    put(o, nl.start), put(o, nl.faces), put_value(o, nl.pose), put_value(o, nl.lo),
+        put_value(o, nl.hi);
   m.kernel->save(o);
   const std::string tmp = path + ".tmp";
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
@@ -684,6 +773,21 @@ void Simulation::load_checkpoint(const std::string& path) {
       !get_value(in, end, next.energy) || !get_value(in, end, next.energy_initial) ||
       !get_value(in, end, next.stored_initial))
     fail("truncated");
+  next.mesh_near.resize(m.s.meshes.size());
+  for (MeshNearList& nl : next.mesh_near)
+    if (!get(in, end, nl.start) || !get(in, end, nl.faces) || !get_value(in, end, nl.pose) ||
+        !get_value(in, end, nl.lo) || !get_value(in, end, nl.hi))
+      fail("truncated");
+  for (std::size_t q = 0; q < next.mesh_near.size(); ++q) {
+    const MeshNearList& nl = next.mesh_near[q];
+    const std::size_t nf = m.s.meshes[q].grid->mesh().faces.size();
+    bool ok = nl.start.size() == next.p.size() + 1 && nl.start.front() == 0 &&
+              nl.start.back() == nl.faces.size() &&
+              std::is_sorted(nl.start.begin(), nl.start.end());
+    for (std::size_t k = 0; ok && k < nl.faces.size(); ++k)
+      ok = nl.faces[k] < nf;
+    if (!ok) fail("corrupt near list of mesh \"" + m.s.meshes[q].name + "\"");
+  }
   if (dt != m.s.dt || next.p.size() != m.s.p.size() || bodies.size() != m.b.size() ||
       L.skin != m.skin)
     fail("it belongs to a different setup (time step, particle count or skin differ)");
@@ -692,6 +796,9 @@ void Simulation::load_checkpoint(const std::string& path) {
   m.s.p = std::move(next.p);
   m.b = std::move(bodies);
   m.s.list = std::move(L);
+  m.s.mesh_near = std::move(next.mesh_near);
+  for (std::size_t w = 0; w < m.s.walls.size(); ++w)
+    m.mark_walls_near(w);
   m.s.dt = dt;
   m.s.time = time;
   m.s.step = step;
@@ -738,6 +845,7 @@ void Simulation::set_wall_motion(std::size_t i, const Motion& motion) {
   DEMCAL_ASSERT(i < m.s.walls.size(), "wall index out of range");
   m.s.walls[i].motion = motion;
   m.s.walls[i].place(m.s.time);
+  m.mark_walls_near(i);
 }
 
 void Simulation::set_mesh_motion(std::size_t i, const Motion& motion) {
@@ -786,6 +894,9 @@ std::size_t Simulation::remove_bodies(const std::function<bool(std::size_t body)
   NeighborList old = std::move(m.s.list);
   build_neighbor_list(p, m.grid, m.skin, m.s.list);
   m.s.list.builds = old.builds + 1;
+  for (std::size_t w = 0; w < m.s.walls.size(); ++w)
+    m.mark_walls_near(w);
+  m.build_mesh_near();
   m.kernel->remap(old, m.s.list, order, m.s.walls.size(), m.s.meshes.size());
   m.kernel->compute(m.s);
   m.reduce_and_kick(0.0);

@@ -16,8 +16,9 @@ struct PairForce {
 };
 
 /// Particles per block of the wall-force and energy reductions. Fixed (not per thread), so the
-/// summation order, and hence the result, does not depend on the thread count.
-inline constexpr std::size_t kBlock = 512;
+/// summation order, and hence the result, does not depend on the thread count. Small enough that
+/// a bed of a few thousand spheres splits into enough blocks to balance the threads.
+inline constexpr std::size_t kBlock = 128;
 
 /// Below this many spheres the loops run on one thread: the fork/join of a parallel region costs
 /// more than a small system's work (results do not depend on the thread count either way).
@@ -91,12 +92,32 @@ struct StoredEnergy {
   double total = 0.0, tangential = 0.0, plastic_normal = 0.0;
 };
 
+/// Per mesh, the faces near each sphere (Verlet list of sphere-mesh contacts, docs/mesh.md "Near
+/// lists"): faces[start[i] .. start[i + 1]) are the faces within r_i + skin of sphere i, in the
+/// body frame of `pose`, at the positions of the last neighbour-list build. While every sphere has
+/// moved less than skin/2 (the pair list's own rebuild rule) and the mesh's pose has moved every
+/// sphere centre less than skin/2 in the body frame (Simulation::Impl::meshes_moved), each
+/// sphere is less than skin from where its list was built, so every face it touches is listed.
+/// lo and hi bound the spheres' centres at the build: the pose's motion is only measured there.
+struct MeshNearList {
+  std::vector<std::uint32_t> start, faces;
+  RigidPose pose;
+  Vec3 lo, hi;
+  std::size_t count(std::size_t i) const { return start[i + 1] - start[i]; }
+};
+
 struct EngineState {
   Particles p;
   std::vector<Wall> walls;
   std::vector<MeshWall> meshes;
   std::vector<Material> materials;
   NeighborList list;
+  std::vector<MeshNearList> mesh_near; // one per mesh, rebuilt with the neighbour list
+  // Walls x spheres: 1 where the wall may touch the sphere before the next rebuild (a moving wall,
+  // or a fixed one within r + skin of the sphere at the build, Simulation::Impl::mark_walls_near);
+  // the force loop skips the distance test of the others.
+  std::vector<std::uint8_t> wall_near;
+  bool mesh_near_lists = true; // NeighborOptions::mesh_near_lists
   std::vector<PairForce> pair_force;
   std::vector<WallSums> block_sums; // blocks x walls
   Vec3 gravity;
@@ -111,6 +132,21 @@ struct EngineState {
   double energy_removed = 0.0; // energy carried away by removed bodies (Simulation::remove_bodies)
   bool book_energy = false;
 };
+
+/// Contacts of sphere i with mesh q from its near list (at most max_out written, the count
+/// returned): the same as MeshGrid::contacts at the sphere's body-frame position, without the grid
+/// query, and without even the transform for the spheres nowhere near the mesh.
+inline std::size_t near_mesh_contacts(const EngineState& s, std::size_t q, std::size_t i,
+                                      MeshContact* out, std::size_t max_out) {
+  const MeshWall& mw = s.meshes[q];
+  if (!s.mesh_near_lists)
+    return mw.grid->contacts(mw.pose.to_body(s.p.x[i]), s.p.r[i], out, max_out);
+  const MeshNearList& nl = s.mesh_near[q];
+  const std::uint32_t a = nl.start[i], n = nl.start[i + 1] - a;
+  if (n == 0) return 0;
+  return mw.grid->contacts_among(mw.pose.to_body(s.p.x[i]), s.p.r[i], nl.faces.data() + a, n, out,
+                                 max_out);
+}
 
 /// Type-erased interface of the templated force loop; one virtual call per step, not per contact.
 class ForceKernel {

@@ -1,5 +1,6 @@
 #include "demcal/experiments/ft4_calibration.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "demcal/util/error.hpp"
@@ -8,53 +9,69 @@
 
 namespace demcal::experiments {
 
-Ft4Measurements read_ft4_measurements(const nlohmann::json& doc, const std::string& file,
-                                      double tip_speed_mm_s) {
-  const JsonNode root(doc, file);
+Ft4Measurements ft4_targets(const MaterialData& data, double tip_speed_mm_s) {
   Ft4Measurements m;
-  m.file = file;
+  m.file = data.file;
+  m.name = data.name;
+  m.schema_version = data.schema_version;
+  m.versioned = data.versioned;
   m.tip_speed = tip_speed_mm_s * 1e-3;
-  if (!root.has("measurements"))
-    root.fail("no \"measurements\": calibrate needs a measured E_T at " + fmt_g(tip_speed_mm_s, 4) +
-              " mm/s (docs/datasets.md)");
-  const JsonNode meas = root.child("measurements");
-  meas.allow_keys({"ft4_bfe", "bulk_density_kg_m3", "source"});
-  if (!meas.has("ft4_bfe")) meas.fail("no \"ft4_bfe\" results: calibrate needs a measured E_T");
+  const std::string speed = fmt_g(tip_speed_mm_s, 4) + " mm/s";
+  if (!data.has_measurements)
+    throw InputError(data.file + ": /: no \"measurements\": calibrate needs a measured E_T at " +
+                     speed + " (docs/datasets.md)");
+  if (data.measurements.ft4_bfe.empty())
+    throw InputError(data.file +
+                     ": /measurements: no \"ft4_bfe\" results: calibrate needs a measured E_T");
+  std::string measured;
   double sum = 0.0, sum2 = 0.0;
-  for (const JsonNode& t : meas.array("ft4_bfe", 1)) {
-    t.allow_keys({"tip_speed_mm_s", "repeat", "E_T_mJ", "Ec_curve", "source", "cv"});
-    const double v = t.number("tip_speed_mm_s", {0.0, 1000.0, true, false});
-    if (std::abs(v - tip_speed_mm_s) > 1e-9) continue;
-    const double e = t.number("E_T_mJ", Range::positive());
-    sum += e;
-    sum2 += e * e;
-    ++m.repeats;
-    const std::string src = t.string("source");
-    if (m.E_T_source.empty()) m.E_T_source = src;
-    if (t.has("Ec_curve") && m.Ec.empty()) {
-      for (const JsonNode& p : t.array("Ec_curve", 2)) {
-        if (!p.raw().is_array() || p.size() != 2) p.fail("expected [depth_mm, Ec_mJ]");
-        m.Ec.emplace_back(p.at(0).as_number(Range::non_negative()),
-                          p.at(1).as_number(Range::any()));
-      }
-      m.Ec_source = src;
+  for (const Ft4BfeResult& t : data.measurements.ft4_bfe) {
+    if (std::abs(t.tip_speed_mm_s - tip_speed_mm_s) > 1e-9) {
+      const std::string s = fmt_g(t.tip_speed_mm_s, 4);
+      if (measured.find(s + " ") == std::string::npos) measured += s + " ";
+      continue;
+    }
+    sum += t.E_T_mJ;
+    sum2 += t.E_T_mJ * t.E_T_mJ;
+    m.tests.push_back(t);
+    if (m.E_T_source.empty()) m.E_T_source = t.source;
+    if (t.cv_percent && !m.E_T_cv_stated) {
+      m.E_T_cv_stated = true;
+      m.E_T_cv = *t.cv_percent / 100.0;
+      m.E_T_cv_source = t.source;
+    }
+    if (!t.Ec_curve.empty() && m.Ec.empty()) {
+      m.Ec = t.Ec_curve;
+      m.Ec_source = t.source;
     }
   }
+  m.repeats = m.tests.size();
   if (m.repeats == 0)
-    meas.child("ft4_bfe").fail("no E_T measured at " + fmt_g(tip_speed_mm_s, 4) +
-                               " mm/s, the tip speed calibrate matches");
+    throw InputError(data.file + ": /measurements/ft4_bfe: no E_T measured at " + speed +
+                     ", the tip speed calibrate matches (measured at: " + measured + "mm/s)");
   const double n = static_cast<double>(m.repeats);
   m.E_T_mJ = sum / n;
-  if (m.repeats > 1)
+  if (m.repeats > 1 && !m.E_T_cv_stated)
     m.E_T_cv = std::sqrt(std::max(0.0, (sum2 - n * m.E_T_mJ * m.E_T_mJ) / (n - 1.0))) / m.E_T_mJ;
-  if (meas.has("bulk_density_kg_m3")) {
-    const JsonNode b = meas.child("bulk_density_kg_m3");
-    b.allow_keys({"value", "source"});
-    m.bulk_density = b.number("value", {1.0, 30000.0, false, false});
-    m.bulk_density_source = b.string("source");
+  if (const auto& b = data.measurements.bulk_density_kg_m3) {
     m.has_bulk_density = true;
+    m.bulk_density = b->value;
+    m.bulk_density_source = b->source;
   }
   return m;
+}
+
+Ft4Measurements read_ft4_measurements(const nlohmann::json& doc, const std::string& file,
+                                      double tip_speed_mm_s) {
+  return ft4_targets(parse_material_data(doc, file), tip_speed_mm_s);
+}
+
+Ft4Measurements calibration_targets(const MaterialFile& material,
+                                    const std::optional<std::string>& data_path,
+                                    double tip_speed_mm_s) {
+  if (!data_path) return ft4_targets(material.data, tip_speed_mm_s);
+  const Dataset d = load_dataset(*data_path);
+  return ft4_targets(d.material(material.name), tip_speed_mm_s);
 }
 
 nlohmann::json ft4_campaign_document(const MaterialFile& material, const Ft4Measurements& data,
@@ -105,17 +122,28 @@ nlohmann::json ft4_campaign_document(const MaterialFile& material, const Ft4Meas
 
 std::vector<std::string> provenance(const MaterialFile& material, const Ft4Measurements& data) {
   std::vector<std::string> out;
+  out.push_back("data for " + data.name + ": " + data.file + " (" +
+                (data.versioned ? "schema version " + std::to_string(data.schema_version)
+                                : std::string("unversioned material file, read as schema 1")) +
+                ")");
   std::string et = "E_T = " + fmt_g(data.E_T_mJ, 6) + " mJ at " + fmt_g(data.tip_speed * 1e3, 4) +
-                   " mm/s (" + std::to_string(data.repeats) + " repeat" +
+                   " mm/s: the mean of " + std::to_string(data.repeats) + " repeat" +
                    (data.repeats == 1 ? "" : "s");
-  if (data.repeats > 1) et += ", CV " + fmt_g(100.0 * data.E_T_cv, 3) + " %";
-  out.push_back(et + ") from " + data.file + ": " + data.E_T_source);
+  if (data.E_T_cv_stated)
+    et += ", CV " + fmt_g(100.0 * data.E_T_cv, 3) + " % as stated (" + data.E_T_cv_source + ")";
+  else if (data.repeats > 1)
+    et += ", CV " + fmt_g(100.0 * data.E_T_cv, 3) + " % of the repeats";
+  out.push_back(et);
+  for (const Ft4BfeResult& t : data.tests)
+    out.push_back("  repeat " + std::to_string(t.repeat) +
+                  (t.test ? " (test " + std::to_string(*t.test) + ")" : std::string()) +
+                  ": E_T = " + fmt_g(t.E_T_mJ, 10) + " mJ: " + t.source);
   if (data.has_bulk_density)
-    out.push_back("bulk density = " + fmt_g(data.bulk_density, 6) + " kg/m^3 from " + data.file +
-                  ": " + data.bulk_density_source);
+    out.push_back("bulk density = " + fmt_g(data.bulk_density, 6) +
+                  " kg/m^3: " + data.bulk_density_source);
   if (!data.Ec.empty())
-    out.push_back("E_c(z) curve (" + std::to_string(data.Ec.size()) + " points) from " + data.file +
-                  ": " + data.Ec_source);
+    out.push_back("E_c(z) curve (" + std::to_string(data.Ec.size()) +
+                  " points): " + data.Ec_source);
   out.push_back("factor ranges from " + material.file + " (" + material.ranges_source + ")");
   out.push_back("fixed parameters (seed Table 5) and base set from " + material.file + ": " +
                 material.defaults.source);

@@ -19,8 +19,8 @@ const std::vector<Ft4Preset>& ft4_presets() {
   // (docs/ft4.md).
   static const std::vector<Ft4Preset> presets = {
       {"micro", 4.0e-3, 250, 0.2e6, 0.07, false, "tests: a few hundred pairs, seconds"},
-      {"quick", 1.9e-3, 2200, 1.0e6, 0.07, false,
-       "the README main job: about 2000 pairs after the split, minutes on 2 cores"},
+      {"quick", 2.6e-3, 860, 0.5e6, 0.07, false,
+       "the README main job: about 800 pairs after the split, about a minute on 2 cores"},
       {"standard", 0.77e-3, 33000, 5.0e6, 0.07, true,
        "about 30000 pairs after the split, like public LIGGGHTS FT4 models"},
       {"paper", 0.30e-3, 560000, 10.0e6, 0.07, true,

@@ -28,25 +28,16 @@ std::vector<std::string> material_names() {
 }
 
 MaterialFile read_material_file(const std::string& path) {
+  return material_from_json(JsonNode::load_file(path), path);
+}
+
+MaterialFile material_from_json(const nlohmann::json& doc, const std::string& path) {
   MaterialFile m;
   m.file = path;
-  m.json = JsonNode::load_file(path);
+  m.data = parse_material_data(doc, path);
+  m.json = doc;
+  m.name = m.data.name;
   const JsonNode root(m.json, path);
-  root.require_object();
-  root.allow_keys({"name", "description", "source", "facts", "dem_parameters", "calibration_ranges",
-                   "measurements", "colour", "version"});
-  m.name = root.string("name");
-  if (!root.has("source")) root.fail("a material file needs a \"source\"");
-  if (root.has("facts")) {
-    const JsonNode facts = root.child("facts");
-    facts.require_object();
-    for (const auto& item : facts.raw().items()) {
-      const JsonNode f = facts.child(item.key());
-      f.allow_keys({"value", "unit", "source"});
-      if (!f.has("value") || !f.has("source"))
-        f.fail("every fact needs a \"value\" and its \"source\"");
-    }
-  }
   m.defaults = parameters_from_json(root.child("dem_parameters"));
   if (m.defaults.material.empty()) m.defaults.material = m.name;
   if (m.defaults.source.empty())

@@ -2,6 +2,7 @@
 # in-process on the analytic simulator, against real stores in temporary directories.
 demcal_add_test(test_calibration LABEL unit
   SOURCES test_simulator.cpp test_config.cpp test_campaign.cpp test_compare.cpp test_report.cpp
+    test_parallelism.cpp
   LIBS demcal_calibration)
 
 # `demcal campaigns run` as a user runs it: the executable in a child process (exit statuses,

@@ -183,3 +183,81 @@ TEST_CASE("A bed of pairs settles in a rotating mesh bowl and turns with it with
     weight += mass * 9.81;
   CHECK(-(sim.meshes()[0].force.z + sim.meshes()[1].force.z) == Approx(weight).epsilon(0.05));
 }
+
+TEST_CASE("Near lists find the same mesh contacts as a grid query at every step",
+          "[physics][mesh]") {
+  // A bed of paired particles stirred by a rotating paddle (a closed box mesh) at 20 rad/s: the
+  // near lists must be rebuilt as the paddle turns (its tip moves a skin in a few dozen steps),
+  // and the run must be bit for bit the one that queries the mesh grid for every sphere.
+  auto scene = [](bool near_lists) {
+    json walls = demcal::testing::vessel_walls(0.03, "steel");
+    walls.push_back({{"name", "paddle"},
+                     {"type", "mesh"},
+                     {"material", "steel"},
+                     {"shape",
+                      {{"type", "box"},
+                       {"min", {-0.025, -0.003, 0.004}},
+                       {"max", {0.025, 0.003, 0.012}},
+                       {"inward", false},
+                       {"divisions", 3}}},
+                     {"motion",
+                      {{"angular_velocity", 20.0},
+                       {"axis", {0, 0, 1}},
+                       {"origin", {0, 0, 0}},
+                       {"start", 0.05}}}});
+    json j = {
+        {"domain", {{"min", {-0.04, -0.04, -0.01}}, {"max", {0.04, 0.04, 0.3}}}},
+        {"gravity", {0, 0, -9.81}},
+        {"materials",
+         {{{"name", "powder"}, {"youngs_modulus", 5e6}, {"poisson_ratio", 0.3}, {"density", 2500}},
+          {{"name", "steel"},
+           {"youngs_modulus", 2e11},
+           {"poisson_ratio", 0.3},
+           {"density", 7800}}}},
+        {"interactions",
+         {{{"materials", {"powder", "powder"}},
+           {"restitution", 0.5},
+           {"friction", 0.5},
+           {"rolling_friction", 0.05}},
+          {{"materials", {"powder", "steel"}},
+           {"restitution", 0.4},
+           {"friction", 0.4},
+           {"rolling_friction", 0.05}}}},
+        {"generate",
+         {{{"count", 300},
+           {"material", "powder"},
+           {"radius", 0.0015},
+           {"shape", "pair"},
+           {"region",
+            {{"type", "cylinder"},
+             {"center", {0, 0, 0}},
+             {"radius", 0.026},
+             {"z_min", 0.002},
+             {"z_max", 0.05}}}}}},
+        {"walls", walls},
+        {"neighbor", {{"mesh_near_lists", near_lists}}},
+        {"seed", 11},
+        {"threads", 1},
+        {"time_step", 1e-5},
+        {"duration", 0.15}};
+    return demcal::testing::parse(j);
+  };
+  const auto a = scene(true), b = scene(false);
+  Simulation with(a.setup), without(b.setup);
+  const RunSummary sa = with.run(a.duration), sb = without.run(b.duration);
+  REQUIRE(sa.status == RunStatus::completed);
+  REQUIRE(sb.status == RunStatus::completed);
+  const Particles &pa = with.particles(), &pb = without.particles();
+  REQUIRE(pa.size() == pb.size());
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < pa.size(); ++i)
+    differ += pa.id[i] != pb.id[i] || pa.x[i].x != pb.x[i].x || pa.x[i].y != pb.x[i].y ||
+              pa.x[i].z != pb.x[i].z || pa.v[i].x != pb.v[i].x || pa.w[i].z != pb.w[i].z;
+  CHECK(differ == 0);
+  CHECK(with.meshes()[0].torque.z == without.meshes()[0].torque.z);
+  // The paddle touched the bed, and the turning paddle forced rebuilds of its own: at 20 rad/s the
+  // corners of the bed's box, about 37 mm from the axis, move half the 0.6 mm skin in 41 steps, so
+  // the 10000 steps it turns take more than 200 builds whatever the particles do.
+  CHECK(std::abs(with.meshes()[0].torque.z) > 0.0);
+  CHECK(with.neighbor_list().builds > 200);
+}

@@ -11,3 +11,20 @@ if(TARGET demcal)
   target_compile_definitions(test_experiments_calibrate PRIVATE DEMCAL_EXE="$<TARGET_FILE:demcal>")
   add_dependencies(test_experiments_calibrate demcal)
 endif()
+demcal_add_test(test_experiments_dataset LABEL unit SOURCES test_dataset.cpp test_import.cpp
+  LIBS demcal_experiments)
+if(TARGET demcal)
+  demcal_add_test(test_experiments_import_cli LABEL integration SOURCES test_import_cli.cpp
+    LIBS demcal_experiments)
+  target_compile_definitions(test_experiments_import_cli PRIVATE DEMCAL_EXE="$<TARGET_FILE:demcal>")
+  add_dependencies(test_experiments_import_cli demcal)
+endif()
+# The paddle mixer (docs/mixer.md): observables and geometry, then the micro protocol and CLI.
+demcal_add_test(test_experiments_mixer_unit LABEL unit SOURCES test_mixer_units.cpp
+  LIBS demcal_experiments)
+demcal_add_test(test_experiments_mixer LABEL integration SOURCES test_mixer_micro.cpp
+  LIBS demcal_experiments)
+if(TARGET demcal)
+  target_compile_definitions(test_experiments_mixer PRIVATE DEMCAL_EXE="$<TARGET_FILE:demcal>")
+  add_dependencies(test_experiments_mixer demcal)
+endif()

@@ -2,7 +2,8 @@
 // The calibration campaign, Ceres-style: Options in, Summary out (docs/calibration.md).
 //
 //   plan      the design (doe) over the factor space, every point once per seed;
-//   evaluate  every point through the Simulator, with Options::jobs worker threads; this thread
+//   evaluate  every point through the Simulator, on Options::executor (default: Options::jobs
+//             worker threads in this process; an MPI job's ranks: cluster/); this thread
 //             is the only writer of the store and commits each result as it arrives; runs whose
 //             configuration is already stored are served from the store, not recomputed;
 //   fit       one response surface per target response (refused before anything runs when the
@@ -43,6 +44,8 @@ class Store;
 } // namespace demcal::db
 
 namespace demcal::calibration {
+
+class Executor;
 
 /// A design as a campaign file names it.
 struct DesignSpec {
@@ -142,8 +145,11 @@ struct Options {
   nlohmann::json simulator_source = nullptr;
 
   // How to run; not part of the campaign's identity (changing them does not change a result).
-  /// Worker threads that run simulations concurrently (>= 1).
+  /// Worker threads that run simulations concurrently (>= 1), when `executor` is null.
   int jobs = 1;
+  /// Where runs are computed (executor.hpp; not owned, must outlive Campaign::run); null: a
+  /// LocalExecutor with `jobs` threads. The stored results do not depend on it.
+  Executor* executor = nullptr;
   ProgressCallback progress;
 };
 

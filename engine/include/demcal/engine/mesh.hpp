@@ -285,6 +285,18 @@ public:
   /// first min(n, max_out) in ascending feature id and returns n. Non-finite input gives 0.
   std::size_t contacts(const Vec3& x_body, double r, MeshContact* out, std::size_t max_out) const;
 
+  /// Contacts of the sphere (x_body, r) among the given candidate faces, which must include every
+  /// face within r of x_body (a near list, below): the same result as contacts(), since the
+  /// resolution decides every feature canonically whatever the candidates' order or surplus.
+  std::size_t contacts_among(const Vec3& x_body, double r, const std::uint32_t* candidates,
+                             std::size_t n_candidates, MeshContact* out, std::size_t max_out) const;
+
+  /// Appends to out the faces whose closest point lies within `reach` of x_body (distance <
+  /// reach), each once, and returns how many it appended. With reach = r + skin this is the
+  /// sphere's near list: while x_body moves less than skin in the body frame, every face the
+  /// sphere touches is on it (docs/mesh.md, "Near lists").
+  std::size_t near_faces(const Vec3& x_body, double reach, std::vector<std::uint32_t>& out) const;
+
   /// Faces listed in the cells overlapped by the box [lo, hi] (ascending, no repeats): a superset
   /// of the faces that intersect the box.
   void faces_near(const Vec3& lo, const Vec3& hi, std::vector<std::uint32_t>& out) const;

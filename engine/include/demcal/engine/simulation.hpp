@@ -38,6 +38,11 @@ struct TimeStepOptions {
 struct NeighborOptions {
   double skin = 0.0;   // [m]; 0 = 0.4 r_min
   bool reorder = true; // spatially sort particle slots at each rebuild
+  // Sphere-mesh contacts from per-sphere near lists built with the pair list (docs/mesh.md, "Near
+  // lists"); false queries the mesh grid for every sphere at every step instead. Both find the
+  // same contacts on the same rebuild schedule, so the results are identical: the switch exists to
+  // prove that (tests/engine/test_mesh.cpp) and to measure what the lists buy (bench/).
+  bool mesh_near_lists = true;
 };
 
 struct FailureOptions {

@@ -3,10 +3,12 @@
 // campaign over the seven factors of the seed's Table 4a that matches them. The campaign itself
 // is the calibration loop's (calibration/campaign.hpp), driven through the "ft4" simulator.
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "demcal/calibration/simulator.hpp"
+#include "demcal/experiments/dataset.hpp"
 #include "demcal/experiments/materials.hpp"
 
 namespace demcal::experiments {
@@ -14,11 +16,17 @@ namespace demcal::experiments {
 /// What calibrate matches, with where each number comes from.
 struct Ft4Measurements {
   std::string file;       // the file the numbers were read from
+  std::string name;       // the material the data is for
+  int schema_version = 1; // of that file
+  bool versioned = false; // the file carries "format" and "schema_version"
   double tip_speed = 0.1; // [m/s]
   double E_T_mJ = 0.0;    // mean over the repeats at tip_speed
   std::size_t repeats = 0;
-  double E_T_cv = 0.0; // coefficient of variation of the repeats (0 with one)
-  std::string E_T_source;
+  std::vector<Ft4BfeResult> tests; // the repeats at tip_speed, each with its source
+  double E_T_cv = 0.0; // coefficient of variation of the repeats (0 with one and none stated)
+  bool E_T_cv_stated = false; // the file states the CV (else computed from the repeats)
+  std::string E_T_cv_source;
+  std::string E_T_source; // the first repeat's
   bool has_bulk_density = false;
   double bulk_density = 0.0; // [kg/m^3], split bed
   std::string bulk_density_source;
@@ -26,12 +34,25 @@ struct Ft4Measurements {
   std::string Ec_source;
 };
 
-/// Reads the "measurements" object of a material or dataset file:
-///   {"ft4_bfe": [{"tip_speed_mm_s": 100, "repeat": 1, "E_T_mJ": X, "Ec_curve": [[z_mm, Ec_mJ],
-///    ...], "source": "..."}, ...], "bulk_density_kg_m3": {"value": X, "source": "..."}}
-/// InputError naming the file and the JSON path when the target at the tip speed is missing.
+/// The targets in a validated material file at a tip speed [mm/s]: the mean E_T of the repeats,
+/// their CV (as stated, else computed), the first E_c(z) curve, the bulk density. InputError
+/// naming the file and the JSON path when there is no E_T at that tip speed.
+Ft4Measurements ft4_targets(const MaterialData& data, double tip_speed_mm_s = 100.0);
+
+/// Reads the "measurements" object of a material file (docs/datasets.md):
+///   {"ft4_bfe": [{"test": 1, "tip_speed_mm_s": 100, "repeat": 1, "E_T_mJ": X, "cv_percent": C,
+///    "Ec_curve": [[z_mm, Ec_mJ], ...], "source": "..."}, ...],
+///    "bulk_density_kg_m3": {"value": X, "source": "..."}}
+/// validated like any material file, then ft4_targets.
 Ft4Measurements read_ft4_measurements(const nlohmann::json& doc, const std::string& file,
                                       double tip_speed_mm_s = 100.0);
+
+/// The targets of `demcal calibrate --material NAME [--data FILE|DIR]`: the material's own file,
+/// or the material file named NAME in the dataset at `data_path` (a material file, or a directory
+/// of material and mixing files, all validated).
+Ft4Measurements calibration_targets(const MaterialFile& material,
+                                    const std::optional<std::string>& data_path,
+                                    double tip_speed_mm_s = 100.0);
 
 struct CalibrateSettings {
   std::string fidelity = "quick";
