@@ -20,12 +20,10 @@ struct Process {
   std::string out, err;
 };
 
-/// Starts demcal with `args` (in directory `cwd` when given), stdout and stderr to files;
-/// returns the child's pid.
-inline pid_t spawn_demcal(const std::vector<std::string>& args, const std::string& out_file,
-                          const std::string& err_file, const std::string& cwd = "") {
-  std::vector<std::string> argv_s = {DEMCAL_EXE};
-  argv_s.insert(argv_s.end(), args.begin(), args.end());
+/// Starts the program argv[0] with its arguments (in directory `cwd` when given), stdout and
+/// stderr to files; returns the child's pid.
+inline pid_t spawn_program(std::vector<std::string> argv_s, const std::string& out_file,
+                           const std::string& err_file, const std::string& cwd = "") {
   std::vector<char*> argv;
   for (auto& a : argv_s)
     argv.push_back(a.data());
@@ -41,6 +39,15 @@ inline pid_t spawn_demcal(const std::vector<std::string>& args, const std::strin
     ::_exit(127);
   }
   return pid;
+}
+
+/// Starts demcal with `args` (in directory `cwd` when given), stdout and stderr to files;
+/// returns the child's pid.
+inline pid_t spawn_demcal(const std::vector<std::string>& args, const std::string& out_file,
+                          const std::string& err_file, const std::string& cwd = "") {
+  std::vector<std::string> argv_s = {DEMCAL_EXE};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  return spawn_program(std::move(argv_s), out_file, err_file, cwd);
 }
 
 inline int wait_status(pid_t pid) {

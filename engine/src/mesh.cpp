@@ -1327,17 +1327,14 @@ bool MeshGrid::cell_range(const Vec3& lo, const Vec3& hi, Range& out) const {
   return true;
 }
 
-std::size_t MeshGrid::contacts(const Vec3& x_body, double r, MeshContact* out,
-                               std::size_t max_out) const {
-  if (!is_finite(x_body) || !std::isfinite(r) || !(r > 0.0)) return 0;
-  // The sphere's box, widened by the face padding and by the round-off of x +- r.
-  const double m = r * (1.0 + 1e-12) + pad_ + 1e-15 * max_abs(x_body);
+template <class Visit>
+void MeshGrid::for_each_candidate(const Vec3& x_body, double reach, Visit&& visit) const {
+  // The sphere's box, widened by the face padding and by the round-off of x +- reach.
+  const double m = reach * (1.0 + 1e-12) + pad_ + 1e-15 * max_abs(x_body);
   Range rg{};
-  if (!cell_range(x_body - Vec3{m, m, m}, x_body + Vec3{m, m, m}, rg)) return 0;
+  if (!cell_range(x_body - Vec3{m, m, m}, x_body + Vec3{m, m, m}, rg)) return;
   // Each face is taken once, in the first visited cell of its own range (per axis the larger of
-  // its first cell and the query's), so no sort or set is needed. The order of the candidates does
-  // not matter: resolve_mesh_contacts decides every feature canonically and sorts its output.
-  SmallVec<std::uint32_t, 128> cand;
+  // its first cell and the query's), so no sort or set is needed.
   for (std::uint32_t k = rg.lo[2]; k <= rg.hi[2]; ++k)
     for (std::uint32_t j = rg.lo[1]; j <= rg.hi[1]; ++j)
       for (std::uint32_t i = rg.lo[0]; i <= rg.hi[0]; ++i) {
@@ -1347,9 +1344,18 @@ std::size_t MeshGrid::contacts(const Vec3& x_body, double r, MeshContact* out,
           const auto& first = face_first_cell_[f];
           if (std::max(first[0], rg.lo[0]) == i && std::max(first[1], rg.lo[1]) == j &&
               std::max(first[2], rg.lo[2]) == k)
-            cand.push_back(f);
+            visit(f);
         }
       }
+}
+
+std::size_t MeshGrid::contacts(const Vec3& x_body, double r, MeshContact* out,
+                               std::size_t max_out) const {
+  if (!is_finite(x_body) || !std::isfinite(r) || !(r > 0.0)) return 0;
+  // The order of the candidates does not matter: resolve_mesh_contacts decides every feature
+  // canonically and sorts its output.
+  SmallVec<std::uint32_t, 128> cand;
+  for_each_candidate(x_body, r, [&](std::uint32_t f) { cand.push_back(f); });
   const std::size_t n = cand.size();
   if (n == 0) return 0; // most particles: nowhere near the mesh
   return resolve_mesh_contacts(mesh_, x_body, r, cand.data(), n, out, max_out, options_);
@@ -1365,31 +1371,17 @@ std::size_t MeshGrid::contacts_among(const Vec3& x_body, double r, const std::ui
 std::size_t MeshGrid::near_faces(const Vec3& x_body, double reach,
                                  std::vector<std::uint32_t>& out) const {
   if (!is_finite(x_body) || !std::isfinite(reach) || !(reach > 0.0)) return 0;
-  const double m = reach * (1.0 + 1e-12) + pad_ + 1e-15 * max_abs(x_body);
-  Range rg{};
-  if (!cell_range(x_body - Vec3{m, m, m}, x_body + Vec3{m, m, m}, rg)) return 0;
   const std::size_t before = out.size();
   const double reach2 = reach * reach;
-  // Each face once, in the first visited cell of its own range (as in contacts()).
-  for (std::uint32_t k = rg.lo[2]; k <= rg.hi[2]; ++k)
-    for (std::uint32_t j = rg.lo[1]; j <= rg.hi[1]; ++j)
-      for (std::uint32_t i = rg.lo[0]; i <= rg.hi[0]; ++i) {
-        const std::size_t c = (static_cast<std::size_t>(k) * dims_[1] + j) * dims_[0] + i;
-        for (std::uint32_t h = cell_start_[c]; h < cell_start_[c + 1]; ++h) {
-          const std::uint32_t f = cell_faces_[h];
-          const auto& first = face_first_cell_[f];
-          if (std::max(first[0], rg.lo[0]) != i || std::max(first[1], rg.lo[1]) != j ||
-              std::max(first[2], rg.lo[2]) != k)
-            continue;
-          const auto& t = mesh_.faces[f];
-          const Vec3& a = mesh_.vertices[t[0]];
-          const double sd = dot(x_body - a, mesh_.normals[f]);
-          if (sd >= reach || sd <= -reach) continue;
-          const TrianglePoint cp =
-              closest_point_on_triangle(x_body, a, mesh_.vertices[t[1]], mesh_.vertices[t[2]]);
-          if (norm2(cp.point - x_body) < reach2) out.push_back(f);
-        }
-      }
+  for_each_candidate(x_body, reach, [&](std::uint32_t f) {
+    const auto& t = mesh_.faces[f];
+    const Vec3& a = mesh_.vertices[t[0]];
+    const double sd = dot(x_body - a, mesh_.normals[f]);
+    if (sd >= reach || sd <= -reach) return;
+    const TrianglePoint cp =
+        closest_point_on_triangle(x_body, a, mesh_.vertices[t[1]], mesh_.vertices[t[2]]);
+    if (norm2(cp.point - x_body) < reach2) out.push_back(f);
+  });
   return out.size() - before;
 }
 

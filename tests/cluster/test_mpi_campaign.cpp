@@ -55,20 +55,7 @@ std::vector<std::string> mpirun_args(const std::vector<std::string>& demcal_args
 
 pid_t spawn(const std::vector<std::string>& args, const std::string& out_file,
             const std::string& err_file) {
-  std::vector<std::string> argv_s = args;
-  std::vector<char*> argv;
-  for (auto& a : argv_s)
-    argv.push_back(a.data());
-  argv.push_back(nullptr);
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    const int o = ::open(out_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int e = ::open(err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (o < 0 || e < 0 || ::dup2(o, 1) < 0 || ::dup2(e, 2) < 0) ::_exit(126);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  return pid;
+  return demcal::testing::spawn_program(args, out_file, err_file);
 }
 
 Process run_mpi(const std::vector<std::string>& demcal_args, TempDir& dir) {

@@ -315,6 +315,10 @@ private:
   };
   std::uint32_t cell_coord(double v, int axis) const;
   bool cell_range(const Vec3& lo, const Vec3& hi, Range& out) const;
+  /// Calls visit(face) once for every face listed in the cells overlapped by the box of a sphere
+  /// (x_body, reach) (defined and used in mesh.cpp only).
+  template <class Visit>
+  void for_each_candidate(const Vec3& x_body, double reach, Visit&& visit) const;
 
   TriangleMesh mesh_;
   MeshContactOptions options_;
