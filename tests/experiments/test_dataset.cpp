@@ -101,7 +101,7 @@ TEST_CASE("The six bundled materials follow schema 1 with sourced colours and ta
   const Ft4Measurements p32 = ft4_targets(load_material("P_32").data);
   CHECK(p32.E_T_mJ == 2223.2);
   CHECK(p32.bulk_density == 1005.88);
-  CHECK(p32.E_T_source.find("demcal simulate ft4 --material P_32, commit 3d8cb90") !=
+  CHECK(p32.E_T_source.find("demcal simulate ft4 --material P_32 --fidelity quick --seed 1") !=
         std::string::npos);
   // The seed's stated relations hold among the example targets (NOTES.md section 1).
   auto et = [](const char* n) { return ft4_targets(load_material(n).data).E_T_mJ; };
