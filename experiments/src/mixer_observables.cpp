@@ -11,8 +11,12 @@ namespace demcal::experiments {
 
 using engine::Vec3;
 
-double rsd_sample(const std::vector<double>& x) {
-  if (x.size() < 2) return kNaN;
+namespace {
+
+/// SD / mean with the variance divided by n - ddof (ddof 1: Eq. 19, 0: Eq. 21); NaN below
+/// ddof + 1 samples or at zero mean.
+double relative_sd(const std::vector<double>& x, std::size_t ddof) {
+  if (x.size() < ddof + 1) return kNaN;
   double mean = 0.0;
   for (double v : x)
     mean += v;
@@ -21,20 +25,17 @@ double rsd_sample(const std::vector<double>& x) {
   double ss = 0.0;
   for (double v : x)
     ss += (mean - v) * (mean - v);
-  return std::sqrt(ss / static_cast<double>(x.size() - 1)) / mean;
+  return std::sqrt(ss / static_cast<double>(x.size() - ddof)) / mean;
+}
+
+} // namespace
+
+double rsd_sample(const std::vector<double>& x) {
+  return relative_sd(x, 1);
 }
 
 double rsd_population(const std::vector<double>& x) {
-  if (x.empty()) return kNaN;
-  double mean = 0.0;
-  for (double v : x)
-    mean += v;
-  mean /= static_cast<double>(x.size());
-  if (mean == 0.0) return kNaN;
-  double ss = 0.0;
-  for (double v : x)
-    ss += (mean - v) * (mean - v);
-  return std::sqrt(ss / static_cast<double>(x.size())) / mean;
+  return relative_sd(x, 0);
 }
 
 int PlanLattice::cell(double x, double y) const {
