@@ -23,6 +23,11 @@ const Command kCommands[] = {
      "measured data to CSV: export ft4 --material NAME [--data FILE|DIR] [--out FILE.csv]; "
      "export mixing --experiment FILE|NAME [--out FILE.csv]",
      cmd_export},
+    {"synth",
+     "synthetic lab data from a truth model: synth --truth TRUTH.json --out DATASET.json|DIR "
+     "[--fidelity F] [--seed N]",
+     cmd_synth},
+    {"effects", "list the effect library (unmodelled effects): effects [--markdown]", cmd_effects},
 #endif
     {"design", "print a DOE plan: design --design KIND --factors FILE.json", cmd_design},
     {"runs", "list, show or export stored runs: runs list|show ID|export [--db FILE]", cmd_runs},

@@ -27,6 +27,10 @@ int cmd_calibrate(Args& args);
 int cmd_import(Args& args);
 /// `export ft4|mixing`: dataset files to the CSV `import` reads (cmd_import.cpp).
 int cmd_export(Args& args);
+/// `synth`: the truth generator (cmd_synth.cpp).
+int cmd_synth(Args& args);
+/// `effects`: the effect library (cmd_synth.cpp).
+int cmd_effects(Args& args);
 int cmd_runs(Args& args);
 int cmd_campaigns(Args& args);
 /// `campaigns run`: cmd_campaigns hands its arguments over untouched (cmd_campaign_run.cpp).

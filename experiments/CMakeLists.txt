@@ -2,7 +2,8 @@
 # the paddle mixer, measurement models, materials and datasets. Implements the calibration
 # Simulator interface, so the campaign loop can drive DEM without knowing the engine.
 find_package(nlohmann_json REQUIRED)
-file(GLOB DEMCAL_EXPERIMENTS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+file(GLOB DEMCAL_EXPERIMENTS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/effects/*.cpp)
 add_library(demcal_experiments ${DEMCAL_EXPERIMENTS_SOURCES})
 add_library(demcal::experiments ALIAS demcal_experiments)
 set_target_properties(demcal_experiments PROPERTIES EXPORT_NAME experiments

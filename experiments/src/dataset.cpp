@@ -392,8 +392,7 @@ Dataset load_dataset(const std::string& path) {
   } else {
     files.push_back(path);
   }
-  for (const std::string& f : files) {
-    const nlohmann::json doc = JsonNode::load_file(f);
+  auto add = [&d](const nlohmann::json& doc, const std::string& f) {
     if (dataset_kind(doc, f) == DatasetKind::mixing) {
       d.mixing.push_back(parse_mixing_experiment(doc, f));
     } else if (doc.contains("dem_parameters")) {
@@ -402,6 +401,19 @@ Dataset load_dataset(const std::string& path) {
     } else {
       d.materials.push_back(parse_material_data(doc, f));
     }
+  };
+  for (const std::string& f : files) {
+    const nlohmann::json doc = JsonNode::load_file(f);
+    if (doc.is_object() && doc.contains("format") && doc["format"] == kDatasetBundleFormat) {
+      const JsonNode root(doc, f);
+      root.allow_keys({"format", "schema_version", "documents"});
+      root.integer("schema_version", 1, kDatasetSchemaVersion);
+      const std::vector<JsonNode> docs = root.array("documents", 1);
+      for (std::size_t i = 0; i < docs.size(); ++i)
+        add(docs[i].raw(), f + " /documents/" + std::to_string(i));
+      continue;
+    }
+    add(doc, f);
   }
   return d;
 }

@@ -13,6 +13,7 @@
 #include "demcal/engine/scenario.hpp"
 #include "demcal/engine/simulation.hpp"
 #include "demcal/engine/vtk.hpp"
+#include "demcal/experiments/effects.hpp"
 #include "demcal/experiments/ft4_measure.hpp"
 #include "demcal/util/error.hpp"
 #include "demcal/util/format.hpp"
@@ -57,13 +58,20 @@ double particle_volume(const Ft4Options& o, double r) {
                            : 4.0 / 3.0 * std::numbers::pi * r * r * r;
 }
 
+/// The preset with the particle radius the options ask for (particle_size effect).
+Ft4Preset effective_preset(const Ft4Options& o) {
+  Ft4Preset pre = ft4_preset(o.preset);
+  pre.particle_radius *= o.radius_scale;
+  return pre;
+}
+
 std::string split_method(const Ft4Options& o) {
   if (!o.split.empty()) return o.split;
   return ft4_preset(o.preset).sweep_split ? "sweep" : "delete";
 }
 
 long fill_count(const Ft4Options& o, const Ft4Parameters& p) {
-  const Ft4Preset& pre = ft4_preset(o.preset);
+  const Ft4Preset pre = effective_preset(o);
   if (o.blank) return 0;
   if (o.fill_mass > 0.0)
     return static_cast<long>(
@@ -92,7 +100,17 @@ double blade_half_height(const engine::TriangleMesh& m) {
 
 void validate(const Ft4Options& o, const Ft4Parameters& params) {
   auto bad = [](const std::string& what) { throw InputError("FT4 options: " + what); };
-  const Ft4Preset& pre = ft4_preset(o.preset);
+  ft4_preset(o.preset);
+  validate(o.effects, "FT4 options");
+  if (!(o.radius_scale >= 0.5 && o.radius_scale <= 1.5))
+    bad("radius scale " + fmt_g(o.radius_scale, 6) + " is outside [0.5, 1.5]");
+  if (!(o.radius_spread >= 0.0 && o.radius_spread <= 0.45))
+    bad("radius spread " + fmt_g(o.radius_spread, 6) + " is outside [0, 0.45]");
+  if (!(o.steel_adhesion.surface_energy_ratio >= 0.0 &&
+        o.steel_adhesion.surface_energy_ratio <= 10.0 && o.steel_adhesion.pull_off_ratio >= 0.0 &&
+        o.steel_adhesion.pull_off_ratio <= 10.0))
+    bad("steel adhesion ratios must be in [0, 10]");
+  const Ft4Preset pre = effective_preset(o);
   validate(params, "FT4 parameters");
   validate(o.blade);
   if (!(o.tip_speed > 0.0) || o.tip_speed > 1.0)
@@ -140,7 +158,7 @@ void validate(const Ft4Options& o, const Ft4Parameters& params) {
 }
 
 nlohmann::json configuration(const Ft4Options& o) {
-  const Ft4Preset& pre = ft4_preset(o.preset);
+  const Ft4Preset pre = effective_preset(o);
   nlohmann::json blade = {{"tip_radius", o.blade.tip_radius}};
   blade["stl"] = o.blade_stl;
   nlohmann::json twist = nlohmann::json::array();
@@ -154,7 +172,7 @@ nlohmann::json configuration(const Ft4Options& o) {
                        {"shaft_length", o.blade.shaft_length ? *o.blade.shaft_length : 0.0},
                        {"radial_segments", o.blade.radial_segments},
                        {"chord_segments", o.blade.chord_segments}};
-  return {
+  nlohmann::json c = {
       {"experiment", "ft4_bfe"},
       {"preset",
        {{"name", pre.name},
@@ -179,6 +197,13 @@ nlohmann::json configuration(const Ft4Options& o) {
       {"blade", blade},
       {"time_step_fraction",
        o.time_step_fraction > 0.0 ? o.time_step_fraction : pre.rayleigh_fraction}};
+  // Added only when set, so that the identity of every run without them stays what it was.
+  if (!o.effects.empty()) c["effects"] = to_json(o.effects);
+  if (o.steel_adhesion.active())
+    c["steel_adhesion"] = {{"surface_energy_ratio", o.steel_adhesion.surface_energy_ratio},
+                           {"pull_off_ratio", o.steel_adhesion.pull_off_ratio}};
+  if (o.radius_spread > 0.0) c["radius_spread"] = o.radius_spread;
+  return c;
 }
 
 namespace {
@@ -193,7 +218,7 @@ double seconds_since(Clock::time_point t0) {
 class Ft4Run {
 public:
   Ft4Run(const Ft4Options& o, const Ft4Parameters& p, const Ft4ProgressFn& progress)
-      : o_(o), p_(p), pre_(ft4_preset(o.preset)), progress_(progress) {}
+      : o_(o), p_(p), pre_(effective_preset(o)), progress_(progress) {}
 
   Ft4Result run();
 
@@ -228,7 +253,7 @@ private:
 
   const Ft4Options& o_;
   const Ft4Parameters& p_;
-  const Ft4Preset& pre_;
+  const Ft4Preset pre_;
   Ft4ProgressFn progress_;
   Ft4Result res_;
   std::unique_ptr<engine::Simulation> sim_;
@@ -247,7 +272,7 @@ private:
 
 engine::SimulationSetup Ft4Run::build_setup() {
   const double r = pre_.particle_radius;
-  const double bound = o_.shape == "pair" ? r * o_.aspect_ratio : r;
+  const double bound = (o_.shape == "pair" ? r * o_.aspect_ratio : r) * (1.0 + o_.radius_spread);
   const long n = fill_count(o_, p_);
   res_.filled_particles = n;
   const double region_radius = o_.vessel_radius - 1.02 * bound;
@@ -264,7 +289,9 @@ engine::SimulationSetup Ft4Run::build_setup() {
   const double mu_wall = p_.mu_pp;
   // Time step: the preset's fraction of the Rayleigh time (seed Eq. 16: 0.2 T_R).
   const double frac = o_.time_step_fraction > 0.0 ? o_.time_step_fraction : pre_.rayleigh_fraction;
-  res_.rayleigh_time = engine::rayleigh_time(r, p_.rho_s, pre_.shear_modulus, p_.poisson_ratio);
+  // The smallest sphere of a polydisperse fill sets the Rayleigh time.
+  res_.rayleigh_time = engine::rayleigh_time(r * (1.0 - o_.radius_spread), p_.rho_s,
+                                             pre_.shear_modulus, p_.poisson_ratio);
   const double dt = frac * res_.rayleigh_time;
   nlohmann::json sc = {
       {"name", "ft4"},
@@ -332,15 +359,30 @@ engine::SimulationSetup Ft4Run::build_setup() {
         // Impacts: the free fall from the top of the rainfall region dominates.
         {"reference_speed", std::sqrt(2.0 * 9.81 * z_top)}}},
       {"duration", 0.0}};
-  nlohmann::json gen = {{"count", n},
-                        {"material", "powder"},
-                        {"radius", r},
-                        {"region",
-                         {{"type", "cylinder"},
-                          {"center", {0, 0, 0}},
-                          {"radius", region_radius},
-                          {"z_min", 0.5 * bound},
-                          {"z_max", z_top}}}};
+  if (o_.steel_adhesion.active()) {
+    // wall_adhesion (effects.hpp): the blade contact becomes EEPA with the powder's own law and
+    // the scaled adhesion.
+    nlohmann::json& steel = sc["interactions"][2];
+    steel["model"] = "eepa";
+    steel["plasticity_ratio"] = p_.lambda_p;
+    steel["overlap_exponent"] = p_.n;
+    steel["adhesion_exponent"] = p_.x;
+    steel["pull_off_force"] = o_.steel_adhesion.pull_off_ratio * p_.f0;
+    steel["surface_energy"] = o_.steel_adhesion.surface_energy_ratio * p_.surface_energy;
+    steel["tangential_stiffness_ratio"] = p_.K_tm;
+  }
+  nlohmann::json gen = {{"count", n}, {"material", "powder"}};
+  if (o_.radius_spread > 0.0) {
+    gen["radius_min"] = r * (1.0 - o_.radius_spread);
+    gen["radius_max"] = r * (1.0 + o_.radius_spread);
+  } else {
+    gen["radius"] = r;
+  }
+  gen["region"] = {{"type", "cylinder"},
+                   {"center", {0, 0, 0}},
+                   {"radius", region_radius},
+                   {"z_min", 0.5 * bound},
+                   {"z_max", z_top}};
   if (o_.shape == "pair") {
     gen["shape"] = "pair";
     gen["aspect_ratio"] = o_.aspect_ratio;
@@ -662,11 +704,17 @@ Ft4Result Ft4Run::run() {
 
 Ft4Result run_ft4(const Ft4Options& options, const Ft4Parameters& params,
                   const Ft4ProgressFn& progress) {
-  const Ft4Preset& pre = ft4_preset(options.preset);
+  // Effects first (they may change the particle size the set is rescaled to); the run then
+  // sees only their knobs.
+  Ft4Options o = options;
+  Ft4Parameters given = params;
+  validate(o.effects, "FT4 options");
+  apply_effects(o.effects, o, given);
+  o.effects.clear();
   std::string warning;
-  const Ft4Parameters p = rescaled(params, pre, &warning);
-  validate(options, p);
-  Ft4Run run(options, p, progress);
+  const Ft4Parameters p = rescaled(given, effective_preset(o), &warning);
+  validate(o, p);
+  Ft4Run run(o, p, progress);
   Ft4Result r = run.run();
   r.rescale_warning = warning;
   return r;

@@ -192,8 +192,9 @@ void save_parameters(const Ft4Parameters& p, const std::string& file) {
 
 Ft4Parameters rescaled(const Ft4Parameters& p, const Ft4Preset& to, std::string* warning) {
   if (warning) warning->clear();
-  if (p.preset == to.name) return p;
   const Ft4Preset& from = ft4_preset(p.preset);
+  // `to` may be a preset with its radius changed (the particle_size effect): compare radii.
+  if (p.preset == to.name && from.particle_radius == to.particle_radius) return p;
   const double s = to.particle_radius / from.particle_radius;
   Ft4Parameters out = p;
   out.preset = to.name;

@@ -1,5 +1,7 @@
 #include "demcal/experiments/mixer.hpp"
 
+#include "demcal/experiments/effects.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -292,7 +294,20 @@ Ft4Parameters rescaled_to_mixer(const Ft4Parameters& p, const MixerPreset& to,
 
 void validate(const MixerOptions& o, const MixerPowder& a, const MixerPowder& b) {
   auto bad = [](const std::string& what) { throw InputError("mixer options: " + what); };
-  const MixerPreset& pre = mixer_preset(o.preset);
+  mixer_preset(o.preset);
+  validate(o.effects, "mixer options");
+  if (!(o.radius_scale >= 0.5 && o.radius_scale <= 1.5))
+    bad("radius scale " + fmt_g(o.radius_scale, 6) + " is outside [0.5, 1.5]");
+  if (!(o.radius_spread >= 0.0 && o.radius_spread <= 0.45))
+    bad("radius spread " + fmt_g(o.radius_spread, 6) + " is outside [0, 0.45]");
+  if (!(o.steel_adhesion.surface_energy_ratio >= 0.0 &&
+        o.steel_adhesion.surface_energy_ratio <= 10.0 && o.steel_adhesion.pull_off_ratio >= 0.0 &&
+        o.steel_adhesion.pull_off_ratio <= 10.0))
+    bad("steel adhesion ratios must be in [0, 10]");
+  if (!(o.cross_cohesion_factor >= 0.0 && o.cross_cohesion_factor <= 10.0) ||
+      !(o.cross_friction_factor > 0.0 && o.cross_friction_factor <= 10.0))
+    bad("cross-contact factors must be in [0, 10] (cohesion) and (0, 10] (friction)");
+  const MixerPreset pre = effective_mixer_preset(o);
   validate(a.parameters, "powder A (" + a.name + ") parameters");
   validate(b.parameters, "powder B (" + b.name + ") parameters");
   validate(o.geometry);
@@ -374,9 +389,24 @@ void validate(const MixerOptions& o, const MixerPowder& a, const MixerPowder& b)
   (void)pre;
 }
 
+MixerPreset effective_mixer_preset(const MixerOptions& o) {
+  MixerPreset pre = mixer_preset(o.preset);
+  pre.particle_radius *= o.radius_scale;
+  return pre;
+}
+
+Ft4Parameters simulated_cross_parameters(const MixerOptions& o, const Ft4Parameters& a,
+                                         const Ft4Parameters& b) {
+  Ft4Parameters c = cross_parameters(a, b, o.cross_rule);
+  c.f0 *= o.cross_cohesion_factor;
+  c.surface_energy *= o.cross_cohesion_factor;
+  c.mu_pp *= o.cross_friction_factor;
+  return c;
+}
+
 nlohmann::json configuration(const MixerOptions& o) {
-  const MixerPreset& pre = mixer_preset(o.preset);
-  return {
+  const MixerPreset pre = effective_mixer_preset(o);
+  nlohmann::json c = {
       {"experiment", "mlh12_mixer"},
       {"preset",
        {{"name", pre.name},
@@ -418,6 +448,16 @@ nlohmann::json configuration(const MixerOptions& o) {
        {{"field", o.field_interval},
         {"profile", o.profile_interval},
         {"torque", o.torque_interval}}}};
+  // Added only when set, so that the identity of every run without them stays what it was.
+  if (!o.effects.empty()) c["effects"] = to_json(o.effects);
+  if (o.steel_adhesion.active())
+    c["steel_adhesion"] = {{"surface_energy_ratio", o.steel_adhesion.surface_energy_ratio},
+                           {"pull_off_ratio", o.steel_adhesion.pull_off_ratio}};
+  if (o.cross_cohesion_factor != 1.0 || o.cross_friction_factor != 1.0)
+    c["cross_factors"] = {{"cohesion", o.cross_cohesion_factor},
+                          {"friction", o.cross_friction_factor}};
+  if (o.radius_spread > 0.0) c["radius_spread"] = o.radius_spread;
+  return c;
 }
 
 engine::Motion agitator_motion(double omega, double t0, double angle0, double duration) {
@@ -471,10 +511,10 @@ double fill_level_percent(const std::vector<MixParticle>& particles, const PlanL
 
 MixerBuild build_mixer(const MixerOptions& o, const Ft4Parameters& a, double mass_a,
                        const Ft4Parameters& b, double mass_b) {
-  const MixerPreset& pre = mixer_preset(o.preset);
+  const MixerPreset pre = effective_mixer_preset(o);
   const MixerGeometry& g = o.geometry;
   const double r = pre.particle_radius, ar = o.aspect_ratio;
-  const double bound = r * ar;
+  const double bound = r * ar * (1.0 + o.radius_spread);
   const double R = g.vessel_radius, L = g.vessel_length;
   MixerBuild out;
   out.bound = bound;
@@ -499,8 +539,16 @@ MixerBuild build_mixer(const MixerOptions& o, const Ft4Parameters& a, double mas
     return in;
   };
   // Hertz-Mindlin without adhesion at the steel (as the FT4: the seed's powders did not stick to
-  // the walls); psi is the powder-steel friction as a ratio to mu_pp (seed Table 4a).
-  auto steel = [](const std::string& m, const Ft4Parameters& p) {
+  // the walls); psi is the powder-steel friction as a ratio to mu_pp (seed Table 4a). With the
+  // wall_adhesion effect the powder's own EEPA with the scaled adhesion (effects.hpp).
+  auto steel = [&](const std::string& m, const Ft4Parameters& p) {
+    if (o.steel_adhesion.active()) {
+      engine::Interaction in = eepa(m, "steel", p);
+      in.friction = p.psi * p.mu_pp;
+      in.eepa.pull_off_force = o.steel_adhesion.pull_off_ratio * p.f0;
+      in.eepa.surface_energy = o.steel_adhesion.surface_energy_ratio * p.surface_energy;
+      return in;
+    }
     engine::Interaction in;
     in.material_a = m;
     in.material_b = "steel";
@@ -510,7 +558,7 @@ MixerBuild build_mixer(const MixerOptions& o, const Ft4Parameters& a, double mas
     in.rolling_friction = p.mu_r;
     return in;
   };
-  const Ft4Parameters c = cross_parameters(a, b, o.cross_rule);
+  const Ft4Parameters c = simulated_cross_parameters(o, a, b);
   st.interactions = {eepa("powder_a", "powder_a", a), eepa("powder_b", "powder_b", b),
                      eepa("powder_a", "powder_b", c), steel("powder_a", a), steel("powder_b", b)};
 
@@ -579,9 +627,11 @@ MixerBuild build_mixer(const MixerOptions& o, const Ft4Parameters& a, double mas
   st.domain.lo = {-0.5 * L - margin, -R - margin, -R - margin};
   st.domain.hi = {0.5 * L + margin, R + margin, R + margin};
   const double frac = o.time_step_fraction > 0.0 ? o.time_step_fraction : pre.rayleigh_fraction;
+  // The smallest sphere of a polydisperse fill sets the Rayleigh time.
+  const double r_min = r * (1.0 - o.radius_spread);
   out.rayleigh_time =
-      std::min(engine::rayleigh_time(r, a.rho_s, pre.shear_modulus, a.poisson_ratio),
-               engine::rayleigh_time(r, b.rho_s, pre.shear_modulus, b.poisson_ratio));
+      std::min(engine::rayleigh_time(r_min, a.rho_s, pre.shear_modulus, a.poisson_ratio),
+               engine::rayleigh_time(r_min, b.rho_s, pre.shear_modulus, b.poisson_ratio));
   st.time_step.dt = frac * out.rayleigh_time;
   st.time_step.max_rayleigh_fraction = std::max(0.3, frac);
   st.time_step.max_contact_fraction = kMaxContactFraction;
@@ -617,7 +667,10 @@ MixerBuild build_mixer(const MixerOptions& o, const Ft4Parameters& a, double mas
     const double x_lo = powder == 0 ? -0.5 * L + bound : bound;
     const double x_hi = powder == 0 ? -bound : 0.5 * L - bound;
     long placed = 0, failures = 0;
-    while (placed < count) {
+    double placed_mass = 0.0;
+    // Monodisperse: the count of the target mass; polydisperse (particle_size effect): pairs of
+    // random radius until the mass is reached.
+    while (o.radius_spread > 0.0 ? placed_mass < target : placed < count) {
       if (++failures > kMaxPlacementFailures)
         throw InputError("mixer fill: could rain in only " + std::to_string(placed) + " of " +
                          std::to_string(count) + " particles of powder " +
@@ -646,20 +699,24 @@ MixerBuild build_mixer(const MixerOptions& o, const Ft4Parameters& a, double mas
       if (!free) continue;
       const double cz = rng.uniform(-1.0, 1.0), phi = rng.uniform(0.0, 2.0 * std::numbers::pi);
       const double sz = std::sqrt(std::max(0.0, 1.0 - cz * cz));
+      double rp = r;
+      if (o.radius_spread > 0.0) rp = r * (1.0 + o.radius_spread * rng.uniform(-1.0, 1.0));
       st.pairs.push_back({next_id++,
                           x,
                           {},
                           {},
                           {sz * std::cos(phi), sz * std::sin(phi), cz},
-                          r,
+                          rp,
                           ar,
                           static_cast<std::int32_t>(powder)});
+      placed_mass +=
+          o.radius_spread > 0.0 ? engine::pair_mass_properties(rp, d * rp / r, p.rho_s).mass : m1;
       bins[key(x)].push_back(x);
       ++placed;
       failures = 0;
     }
     (powder == 0 ? out.particles_a : out.particles_b) = placed;
-    (powder == 0 ? out.mass_a : out.mass_b) = static_cast<double>(placed) * m1;
+    (powder == 0 ? out.mass_a : out.mass_b) = placed_mass;
   }
   return out;
 }
@@ -671,7 +728,7 @@ class MixerRun {
 public:
   MixerRun(const MixerOptions& o, const Ft4Parameters& a, const Ft4Parameters& b,
            const MixerPowder& pa, const MixerPowder& pb, const MixerProgressFn& progress)
-      : o_(o), a_(a), b_(b), pa_(pa), pb_(pb), pre_(mixer_preset(o.preset)), progress_(progress),
+      : o_(o), a_(a), b_(b), pa_(pa), pb_(pb), pre_(effective_mixer_preset(o)), progress_(progress),
         kernel_(cg_width(o), o.cg_cutoff) {}
   MixerResult run();
 
@@ -715,7 +772,7 @@ private:
   const Ft4Parameters& b_;
   const MixerPowder& pa_;
   const MixerPowder& pb_;
-  const MixerPreset& pre_;
+  const MixerPreset pre_;
   MixerProgressFn progress_;
   GaussianKernel kernel_;
   MixerResult res_;
@@ -931,7 +988,7 @@ MixerResult MixerRun::run() {
   start_ = Clock::now();
   res_.parameters_a = a_;
   res_.parameters_b = b_;
-  res_.parameters_cross = cross_parameters(a_, b_, o_.cross_rule);
+  res_.parameters_cross = simulated_cross_parameters(o_, a_, b_);
   res_.omega = rpm_to_rad_s(o_.rpm);
   phase_ = "fill";
   phase_wall_ = start_;
@@ -995,13 +1052,19 @@ MixerResult MixerRun::run() {
 
 MixerResult run_mixer(const MixerOptions& options, const MixerPowder& a, const MixerPowder& b,
                       const MixerProgressFn& progress) {
-  const MixerPreset& pre = mixer_preset(options.preset);
-  std::string wa, wb;
+  // Effects first (they may change the particle size the sets are rescaled to); the run then
+  // sees only their knobs and measurement options.
+  MixerOptions o = options;
   MixerPowder sa = a, sb = b;
-  sa.parameters = rescaled_to_mixer(a.parameters, pre, &wa);
-  sb.parameters = rescaled_to_mixer(b.parameters, pre, &wb);
-  validate(options, sa, sb);
-  MixerRun run(options, sa.parameters, sb.parameters, sa, sb, progress);
+  validate(o.effects, "mixer options");
+  apply_effects(o.effects, o, sa.parameters, sb.parameters);
+  o.effects.clear();
+  const MixerPreset pre = effective_mixer_preset(o);
+  std::string wa, wb;
+  sa.parameters = rescaled_to_mixer(sa.parameters, pre, &wa);
+  sb.parameters = rescaled_to_mixer(sb.parameters, pre, &wb);
+  validate(o, sa, sb);
+  MixerRun run(o, sa.parameters, sb.parameters, sa, sb, progress);
   MixerResult r = run.run();
   for (const std::string* w : {&wa, &wb})
     if (!w->empty()) r.warnings.insert(r.warnings.begin(), *w);

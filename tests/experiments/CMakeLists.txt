@@ -28,3 +28,14 @@ if(TARGET demcal)
   target_compile_definitions(test_experiments_mixer PRIVATE DEMCAL_EXE="$<TARGET_FILE:demcal>")
   add_dependencies(test_experiments_mixer demcal)
 endif()
+# The effect library (docs/effects.md) and the truth generator `demcal synth` (docs/truth.md).
+demcal_add_test(test_experiments_effects_unit LABEL unit SOURCES test_effects_units.cpp
+  LIBS demcal_experiments)
+demcal_add_test(test_experiments_effects LABEL integration SOURCES test_effects_micro.cpp
+  LIBS demcal_experiments)
+if(TARGET demcal)
+  demcal_add_test(test_experiments_synth LABEL integration SOURCES test_synth_micro.cpp
+    LIBS demcal_experiments)
+  target_compile_definitions(test_experiments_synth PRIVATE DEMCAL_EXE="$<TARGET_FILE:demcal>")
+  add_dependencies(test_experiments_synth demcal)
+endif()

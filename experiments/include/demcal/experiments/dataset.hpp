@@ -20,6 +20,9 @@ namespace demcal::experiments {
 inline constexpr int kDatasetSchemaVersion = 1;
 inline constexpr const char* kMaterialFormat = "demcal-material";
 inline constexpr const char* kMixingFormat = "demcal-mixing";
+/// Several documents of either kind in one file (what `demcal synth --out FILE.json` writes):
+/// {"format": "demcal-dataset", "schema_version": 1, "documents": [...]}.
+inline constexpr const char* kDatasetBundleFormat = "demcal-dataset";
 
 struct SourcedNumber {
   double value = 0.0;
@@ -137,8 +140,9 @@ nlohmann::ordered_json stops_to_json(const std::vector<MixingStop>& stops);
 /// A number as JSON: integral values as integers.
 nlohmann::ordered_json json_number(double v);
 
-/// Every file of a dataset: one file of either kind or a directory of them (searched
-/// recursively for *.json, in path order). Every file is validated before any is used.
+/// Every file of a dataset: one file of either kind, a bundle of documents, or a directory of
+/// them (searched recursively for *.json, in path order). Every file is validated before any is
+/// used.
 struct Dataset {
   std::string path;
   std::vector<MaterialData> materials;

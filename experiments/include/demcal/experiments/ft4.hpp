@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "demcal/experiments/effect_set.hpp"
 #include "demcal/experiments/ft4_blade.hpp"
 #include "demcal/experiments/ft4_parameters.hpp"
 
@@ -47,6 +48,14 @@ struct Ft4Options {
   int threads = 0;
   double time_step_fraction = 0.0; // dt / T_R; 0: the preset's
   bool blank = false; // the instrument's blank check: the whole protocol with an empty vessel
+  /// Effects of the library (effects.hpp) applied before the run; they set the knobs below.
+  EffectSet effects;
+  WallAdhesion steel_adhesion; // powder-blade adhesion (wall_adhesion)
+  /// Particle radius as a multiple of the preset's (particle_size: the parameter set is
+  /// rescaled to the resulting size), in [0.5, 1.5].
+  double radius_scale = 1.0;
+  /// Each pair's radius uniform in r (1 -+ spread) (particle_size), in [0, 0.45].
+  double radius_spread = 0.0;
   // Output only (not part of the result's identity).
   std::string vtk_dir;
   double vtk_interval = 0.25; // [s] of simulated time

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "demcal/engine/simulation.hpp"
+#include "demcal/experiments/effect_set.hpp"
 #include "demcal/experiments/ft4_parameters.hpp"
 #include "demcal/experiments/materials.hpp"
 #include "demcal/experiments/mixer_geometry.hpp"
@@ -91,6 +92,16 @@ struct MixerOptions {
   int threads = 0;
   double time_step_fraction = 0.0; // dt / T_R; 0: the preset's
   bool blank = false;              // no powder: the agitator's kinematics and torque alone (tests)
+  /// Effects of the library (effects.hpp) applied before the run; they set the knobs below and
+  /// the measurement options.
+  EffectSet effects;
+  WallAdhesion steel_adhesion;        // powder-steel adhesion (wall_adhesion)
+  double cross_cohesion_factor = 1.0; // cross-contact f0 and surface energy x (cross_material)
+  double cross_friction_factor = 1.0; // cross-contact friction x (cross_material)
+  /// Particle radius as a multiple of the preset's (particle_size), in [0.5, 1.5].
+  double radius_scale = 1.0;
+  /// Each pair's radius uniform in r (1 -+ spread) (particle_size), in [0, 0.45].
+  double radius_spread = 0.0;
   // Observables.
   int lattice_nx = 28, lattice_ny = 28;           // plan-view lattice (seed Fig. 12)
   double surface_depth = 0.020;                   // RSD sampling depth [m] (seed)
@@ -122,6 +133,12 @@ struct MixerOptions {
 void validate(const MixerOptions& options, const MixerPowder& a, const MixerPowder& b);
 /// Everything that changes a result besides the powders and the seed.
 nlohmann::json configuration(const MixerOptions& options);
+/// The preset with the particle radius the options ask for (radius_scale, the particle_size
+/// effect).
+MixerPreset effective_mixer_preset(const MixerOptions& options);
+/// The cross contact as simulated: the rule's set with the cross_material factors.
+Ft4Parameters simulated_cross_parameters(const MixerOptions& options, const Ft4Parameters& a,
+                                         const Ft4Parameters& b);
 /// The stops with the preset's default resolved.
 std::vector<double> mixer_stops(const MixerOptions& options);
 

@@ -1,0 +1,87 @@
+// demcal synth --truth TRUTH.json --out DATASET.json|DIR [--fidelity F] [--seed N] [--threads N]
+//   [--source TEXT]: the truth generator (experiments/synth.hpp, docs/truth.md).
+// demcal effects: the effect library's table (experiments/effects.hpp, docs/effects.md).
+// Parsing, wiring and printing only.
+#ifdef DEMCAL_HAVE_EXPERIMENTS
+#include <cstdio>
+#include <string>
+
+#include "commands.hpp"
+#include "demcal/experiments/effects.hpp"
+#include "demcal/experiments/ft4_parameters.hpp"
+#include "demcal/experiments/mixer.hpp"
+#include "demcal/experiments/synth.hpp"
+#include "demcal/util/error.hpp"
+#include "demcal/util/format.hpp"
+#include "progress.hpp"
+
+namespace demcal::cli {
+
+namespace {
+
+const char* kUsage = "synth --truth TRUTH.json --out DATASET.json|DIR [--fidelity "
+                     "micro|quick|standard|paper] [--seed N] [--threads N] [--source TEXT]";
+
+} // namespace
+
+int cmd_synth(Args& args) {
+  const auto truth_file = args.value("--truth");
+  const auto out = args.value("--out");
+  const auto fidelity = args.value("--fidelity");
+  const auto source = args.value("--source");
+  const long long seed = args.integer("--seed", -1, -1, (1LL << 53));
+  const long long threads = args.integer("--threads", 1, 1, 256);
+  args.finish();
+  if (!truth_file || !out)
+    throw InputError(std::string("synth needs --truth TRUTH.json and --out DATASET.json|DIR; "
+                                 "usage: ") +
+                     kUsage);
+  if (fidelity) {
+    experiments::ft4_preset(*fidelity);
+    experiments::mixer_preset(*fidelity);
+  }
+  // The whole truth is validated before the first simulation.
+  const experiments::Truth truth = experiments::load_truth(*truth_file);
+  experiments::SynthOptions o;
+  if (fidelity) o.fidelity = *fidelity;
+  if (seed >= 0) o.seed = static_cast<std::uint64_t>(seed);
+  o.threads = static_cast<int>(threads);
+  if (source) o.source = *source;
+  std::printf("truth %s: %zu powders, %zu mixing experiments, fidelity %s\n", truth.name.c_str(),
+              truth.powders.size(), truth.mixing.size(),
+              (fidelity ? *fidelity : truth.fidelity).c_str());
+  std::fflush(stdout);
+  const experiments::SynthDataset d =
+      experiments::synthesize(truth, o, [](const experiments::SynthProgress& p) {
+        std::fprintf(stderr, "demcal synth: [%d/%d] %s (%s elapsed)\n", p.index + 1, p.count,
+                     p.what.c_str(), clock_text(p.wall_time).c_str());
+        std::fflush(stderr);
+      });
+  experiments::write_synth_dataset(d, *out);
+  for (const std::string& line : d.log)
+    std::printf("  %s\n", line.c_str());
+  std::printf("dataset: %zu material and %zu mixing documents -> %s (%s wall)\n",
+              d.materials.size(), d.mixing.size(), out->c_str(), clock_text(d.wall_time).c_str());
+  return 0;
+}
+
+int cmd_effects(Args& args) {
+  const bool markdown = args.flag("--markdown");
+  args.finish();
+  if (markdown) {
+    std::fputs(experiments::effect_table_markdown().c_str(), stdout);
+    return 0;
+  }
+  for (const experiments::EffectDefinition& d : experiments::effect_library()) {
+    std::printf("%-20s %-10s %s%s\n", d.name.c_str(), experiments::to_string(d.role),
+                d.represents.c_str(), d.measurement_only ? " [measurement only]" : "");
+    for (const experiments::EffectParameter& p : d.params)
+      std::printf("    %-22s default %-8s range [%s, %s] %s: %s\n", p.name.c_str(),
+                  fmt_g(p.default_value, 6).c_str(), fmt_g(p.lo, 6).c_str(), fmt_g(p.hi, 6).c_str(),
+                  p.unit.c_str(), p.meaning.c_str());
+  }
+  return 0;
+}
+
+} // namespace demcal::cli
+#endif

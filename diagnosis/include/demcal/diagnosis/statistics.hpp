@@ -1,0 +1,127 @@
+#pragma once
+// Part 1 of the diagnosis: is there a sim-to-real gap beyond the validation uncertainty?
+// (docs/diagnosis.md, "Validation uncertainty" and "Tests of significance").
+//
+// Every observation i gives a relative error e_i = (S_i - D_i) / s_i with s_i = |D_i| (s_i = 1,
+// an absolute error, where |D_i| <= GapOptions::absolute_below, by default only D_i = 0), so groups
+// of different units compare. Its uncertainty components scale the same way, u / s_i. The
+// independent parts (u_meas, u_seed) are uncorrelated between observations; u_input and u_num are
+// fully correlated inside a block and independent across blocks and of each other, so
+//   C = diag((u_meas^2 + u_seed^2) / s^2) + sum_blocks (a a^T + b b^T) restricted to the block,
+//   a_i = u_input,i / s_i,  b_i = u_num,i / s_i.                                       (Eq. 1)
+// A group's gap is the mean relative error over its n members, and its validation uncertainty
+// u_val^2 = w^T C w with w_i = 1/n on the members:
+//   u_val^2 = (1/n^2) sum_i (u_meas,i^2 + u_seed,i^2) / s_i^2
+//           + sum_blocks ((1/n) sum_{i in block} a_i)^2 + sum_blocks ((1/n) sum_{i in block} b_i)^2
+//                                                                                     (Eq. 2)
+// z = gap / u_val, p = 2 (1 - Phi(|z|)), Holm-adjusted over the reported groups. The global test
+// counts every observation once: chi2 = e^T C^-1 e with N degrees of freedom (Eq. 3).
+#include <Eigen/Core>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "demcal/diagnosis/observations.hpp"
+
+namespace demcal::diagnosis {
+
+struct GapOptions {
+  /// Significance level of the global test and of the Holm-adjusted group tests; in (0, 1).
+  double alpha = 0.05;
+  /// |D| at or below this uses the absolute error (s = 1) instead of the relative one; >= 0.
+  double absolute_below = 0.0;
+};
+
+struct GroupGap {
+  std::string group;
+  std::size_t n = 0;        // members
+  double gap = 0;           // mean relative error, Eq. 2's numerator
+  double u_val = 0;         // its validation uncertainty, Eq. 2
+  double z = 0;             // gap / u_val
+  double p = 1;             // two-sided normal p-value of z
+  double p_holm = 1;        // Holm-adjusted over the reported groups
+  bool significant = false; // p_holm < alpha
+};
+
+struct GlobalTest {
+  double chi2 = 0; // e^T C^-1 e, Eq. 3
+  int dof = 0;     // N, the number of observations
+  double p = 1;    // chi-square survival of chi2 at dof
+};
+
+struct GapSummary {
+  double alpha = 0.05;
+  double chi2 = 0;
+  int dof = 0;
+  double p_global = 1;
+  bool significant_global = false; // p_global < alpha
+  std::vector<GroupGap> groups;
+  /// "no_significant_gap" (p_global >= alpha) or "not_explained" (part 1 alone explains nothing;
+  /// part 2's effects may, scoring.hpp's final_verdict).
+  std::string verdict;
+};
+
+/// s_i of the header: |D| above options.absolute_below, else 1.
+double error_scale(const Observation& o, const GapOptions& options = {});
+/// e_i = (S_i - D_i) / s_i.
+double relative_error(const Observation& o, const GapOptions& options = {});
+
+/// C of Eq. 1 (N x N, symmetric positive semi-definite).
+Eigen::MatrixXd relative_covariance(const std::vector<Observation>& observations,
+                                    const GapOptions& options = {});
+
+/// One group's gap, u_val (Eq. 2), z and unadjusted p (p_holm = p, significant unset).
+GroupGap group_gap(const std::vector<Observation>& observations, const Group& group,
+                   const GapOptions& options = {});
+
+/// The global chi-square test (Eq. 3) over all observations, by an LDLT factorisation of C.
+/// InvariantError when C is singular (observations of one block with no independent uncertainty
+/// and proportional u_input and u_num).
+GlobalTest global_test(const std::vector<Observation>& observations,
+                       const GapOptions& options = {});
+
+/// Holm's (1979) step-down adjusted p-values, in the input's order: with p sorted ascending,
+/// p_holm_(i) = max_{j <= i} min(1, (m - j + 1) p_(j)). Rejecting where p_holm < alpha is Holm's
+/// procedure; ties keep their input order.
+std::vector<double> holm_adjust(const std::vector<double>& p);
+
+/// Part 1: validates the observations and options (InputError), runs the global test and the group
+/// tests with Holm's correction over `groups`, and sets the verdict from the global test.
+GapSummary compute_gap(const std::vector<Observation>& observations,
+                       const std::vector<Group>& groups, const GapOptions& options = {});
+
+/// {"group", "n", "gap", "u_val", "z", "p", "p_holm", "significant"}.
+nlohmann::json to_json(const GroupGap& g);
+/// {"alpha", "chi2", "dof", "p_global", "significant_global", "verdict", "groups": [...]}.
+nlohmann::json to_json(const GapSummary& s);
+
+/// Sample standard deviation (n - 1 in the denominator) of at least 2 values; InputError otherwise.
+/// The seed-to-seed spread of replicas, or the spread of S over in-tolerance parameter sets
+/// (u_input).
+double replica_sd(const std::vector<double>& values);
+/// Standard uncertainty of a mean of repeats: replica_sd / sqrt(n), n >= 2. u_meas from repeated
+/// measurements, and u_seed from the replicas of a simulation, are both this.
+double measurement_u(const std::vector<double>& repeats);
+
+struct InToleranceSample {
+  std::vector<Eigen::VectorXd> points; // accepted, in the order drawn
+  std::vector<double> errors;          // f at each accepted point
+  std::size_t tries = 0;               // points drawn
+  double acceptance_rate = 0;          // accepted / tries (0 when nothing was drawn)
+};
+
+/// Rejection sampling of the parameter sets that fit the calibration data equally well: uniform
+/// points of the box [lo, hi] (component j = lo_j + (hi_j - lo_j) uniform01, j in order) are kept
+/// when f(x) <= tolerance (a NaN is rejected), until n_wanted are kept or max_tries drawn. Seeded
+/// std::mt19937_64 with uniform01, so a seed gives the same points on every platform. Returns what
+/// it found, however little: the caller decides whether it is enough. lo and hi of one size with
+/// lo <= hi are the caller's invariant.
+InToleranceSample in_tolerance_sample(const std::function<double(const Eigen::VectorXd&)>& f,
+                                      const Eigen::VectorXd& lo, const Eigen::VectorXd& hi,
+                                      double tolerance, std::size_t n_wanted, std::uint64_t seed,
+                                      std::size_t max_tries);
+
+} // namespace demcal::diagnosis

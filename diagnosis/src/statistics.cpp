@@ -1,0 +1,227 @@
+#include "demcal/diagnosis/statistics.hpp"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <random>
+
+#include "demcal/diagnosis/distributions.hpp"
+#include "demcal/util/error.hpp"
+#include "demcal/util/format.hpp"
+
+namespace demcal::diagnosis {
+
+namespace {
+
+void validate_options(const GapOptions& o) {
+  if (!(o.alpha > 0.0 && o.alpha < 1.0))
+    throw InputError("alpha must be in (0, 1), got " + fmt_g(o.alpha));
+  if (!(o.absolute_below >= 0.0) || !std::isfinite(o.absolute_below))
+    throw InputError("absolute_below must be finite and >= 0, got " + fmt_g(o.absolute_below));
+}
+
+} // namespace
+
+double error_scale(const Observation& o, const GapOptions& options) {
+  const double d = std::abs(o.measured);
+  return d > options.absolute_below ? d : 1.0;
+}
+
+double relative_error(const Observation& o, const GapOptions& options) {
+  return (o.predicted - o.measured) / error_scale(o, options);
+}
+
+Eigen::MatrixXd relative_covariance(const std::vector<Observation>& observations,
+                                    const GapOptions& options) {
+  const auto n = static_cast<Eigen::Index>(observations.size());
+  Eigen::MatrixXd c = Eigen::MatrixXd::Zero(n, n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Observation& oi = observations[static_cast<std::size_t>(i)];
+    const double si = error_scale(oi, options);
+    // Diagonal: all four components (Eq. 1 with i = j).
+    c(i, i) = (oi.u_meas * oi.u_meas + oi.u_seed * oi.u_seed + oi.u_input * oi.u_input +
+               oi.u_num * oi.u_num) /
+              (si * si);
+    if (oi.block.empty()) continue;
+    for (Eigen::Index j = 0; j < i; ++j) {
+      const Observation& oj = observations[static_cast<std::size_t>(j)];
+      if (oj.block != oi.block) continue;
+      const double v =
+          (oi.u_input * oj.u_input + oi.u_num * oj.u_num) / (si * error_scale(oj, options));
+      c(i, j) = v;
+      c(j, i) = v;
+    }
+  }
+  return c;
+}
+
+GroupGap group_gap(const std::vector<Observation>& observations, const Group& group,
+                   const GapOptions& options) {
+  DEMCAL_ASSERT(!group.members.empty(), "group \"" + group.name + "\" has no members");
+  const double n = static_cast<double>(group.members.size());
+  double sum_e = 0.0, independent = 0.0, unblocked = 0.0;
+  // Per block, the sums of a_i and b_i over the group's members (Eq. 2); std::map keeps the sum
+  // order fixed.
+  std::map<std::string, std::pair<double, double>> blocks;
+  for (std::size_t m : group.members) {
+    DEMCAL_ASSERT(m < observations.size(), "group \"" + group.name + "\" names a missing member");
+    const Observation& o = observations[m];
+    const double s = error_scale(o, options);
+    sum_e += relative_error(o, options);
+    independent += (o.u_meas * o.u_meas + o.u_seed * o.u_seed) / (s * s);
+    const double a = o.u_input / s, b = o.u_num / s;
+    if (o.block.empty()) {
+      // A block of its own: its correlated parts add in quadrature like independent ones.
+      unblocked += a * a + b * b;
+    } else {
+      auto& [sa, sb] = blocks[o.block];
+      sa += a;
+      sb += b;
+    }
+  }
+  double correlated = 0.0;
+  for (const auto& [name, sums] : blocks)
+    correlated += sums.first * sums.first + sums.second * sums.second;
+  GroupGap g;
+  g.group = group.name;
+  g.n = group.members.size();
+  g.gap = sum_e / n;
+  g.u_val = std::sqrt(independent + unblocked + correlated) / n;
+  DEMCAL_ASSERT(g.u_val > 0.0, "group \"" + group.name + "\" has u_val = 0 (validate first)");
+  g.z = g.gap / g.u_val;
+  g.p = normal_two_sided_p(g.z);
+  g.p_holm = g.p;
+  return g;
+}
+
+GlobalTest global_test(const std::vector<Observation>& observations, const GapOptions& options) {
+  DEMCAL_ASSERT(!observations.empty(), "global test of no observations");
+  const Eigen::MatrixXd c = relative_covariance(observations, options);
+  Eigen::VectorXd e(c.rows());
+  for (Eigen::Index i = 0; i < e.size(); ++i)
+    e(i) = relative_error(observations[static_cast<std::size_t>(i)], options);
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(c);
+  // C is positive semi-definite by construction (Eq. 1); it is singular when the pivots of its
+  // LDLT reach rounding level, and then C^-1 would amplify rounding into the statistic.
+  const double largest = c.diagonal().maxCoeff();
+  const double smallest_pivot = ldlt.info() == Eigen::Success ? ldlt.vectorD().minCoeff() : 0.0;
+  if (!(smallest_pivot > 1e-12 * largest))
+    throw InvariantError(
+        "the covariance of the relative errors is singular (smallest LDLT pivot " +
+        fmt_g(smallest_pivot, 3) + " against a largest variance " + fmt_g(largest, 3) +
+        "): observations of one block without u_meas or u_seed have proportional u_input and "
+        "u_num; give each an independent uncertainty");
+  GlobalTest t;
+  t.chi2 = e.dot(ldlt.solve(e));
+  t.dof = static_cast<int>(observations.size());
+  t.p = chi2_survival(t.chi2, static_cast<double>(t.dof));
+  return t;
+}
+
+std::vector<double> holm_adjust(const std::vector<double>& p) {
+  const std::size_t m = p.size();
+  std::vector<std::size_t> order(m);
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return p[a] < p[b]; });
+  std::vector<double> adjusted(m);
+  double running = 0.0;
+  for (std::size_t rank = 0; rank < m; ++rank) {
+    const double pi = p[order[rank]];
+    DEMCAL_ASSERT(pi >= 0.0 && pi <= 1.0, "a p-value outside [0, 1]: " + fmt_g(pi));
+    // The running maximum makes the adjusted values monotone in the raw ones (step-down).
+    running = std::max(running, std::min(1.0, static_cast<double>(m - rank) * pi));
+    adjusted[order[rank]] = running;
+  }
+  return adjusted;
+}
+
+GapSummary compute_gap(const std::vector<Observation>& observations,
+                       const std::vector<Group>& groups, const GapOptions& options) {
+  validate_options(options);
+  validate_observations(observations);
+  if (observations.empty()) throw InputError("no observations to compare");
+  GapSummary s;
+  s.alpha = options.alpha;
+  const GlobalTest t = global_test(observations, options);
+  s.chi2 = t.chi2;
+  s.dof = t.dof;
+  s.p_global = t.p;
+  s.significant_global = t.p < options.alpha;
+  std::vector<double> p;
+  for (const Group& g : groups) {
+    s.groups.push_back(group_gap(observations, g, options));
+    p.push_back(s.groups.back().p);
+  }
+  const std::vector<double> adjusted = holm_adjust(p);
+  for (std::size_t i = 0; i < s.groups.size(); ++i) {
+    s.groups[i].p_holm = adjusted[i];
+    s.groups[i].significant = adjusted[i] < options.alpha;
+  }
+  s.verdict = s.significant_global ? "not_explained" : "no_significant_gap";
+  return s;
+}
+
+nlohmann::json to_json(const GroupGap& g) {
+  return {{"group", g.group}, {"n", g.n}, {"gap", g.gap},       {"u_val", g.u_val},
+          {"z", g.z},         {"p", g.p}, {"p_holm", g.p_holm}, {"significant", g.significant}};
+}
+
+nlohmann::json to_json(const GapSummary& s) {
+  nlohmann::json groups = nlohmann::json::array();
+  for (const GroupGap& g : s.groups)
+    groups.push_back(to_json(g));
+  return {{"alpha", s.alpha},
+          {"chi2", s.chi2},
+          {"dof", s.dof},
+          {"p_global", s.p_global},
+          {"significant_global", s.significant_global},
+          {"verdict", s.verdict},
+          {"groups", groups}};
+}
+
+double replica_sd(const std::vector<double>& values) {
+  if (values.size() < 2)
+    throw InputError("a standard deviation needs at least 2 values, got " +
+                     std::to_string(values.size()));
+  const double n = static_cast<double>(values.size());
+  const double mean = std::accumulate(values.begin(), values.end(), 0.0) / n;
+  double ss = 0.0;
+  for (double v : values) {
+    if (!std::isfinite(v)) throw InputError("a standard deviation of a non-finite value");
+    ss += (v - mean) * (v - mean);
+  }
+  return std::sqrt(ss / (n - 1.0));
+}
+
+double measurement_u(const std::vector<double>& repeats) {
+  return replica_sd(repeats) / std::sqrt(static_cast<double>(repeats.size()));
+}
+
+InToleranceSample in_tolerance_sample(const std::function<double(const Eigen::VectorXd&)>& f,
+                                      const Eigen::VectorXd& lo, const Eigen::VectorXd& hi,
+                                      double tolerance, std::size_t n_wanted, std::uint64_t seed,
+                                      std::size_t max_tries) {
+  DEMCAL_ASSERT(lo.size() == hi.size(), "box bounds of different sizes");
+  DEMCAL_ASSERT((lo.array() <= hi.array()).all(), "box bounds with lo > hi");
+  std::mt19937_64 rng(seed);
+  InToleranceSample out;
+  Eigen::VectorXd x(lo.size());
+  while (out.points.size() < n_wanted && out.tries < max_tries) {
+    for (Eigen::Index j = 0; j < x.size(); ++j)
+      x(j) = lo(j) + (hi(j) - lo(j)) * uniform01(rng);
+    ++out.tries;
+    const double err = f(x);
+    if (err <= tolerance) {
+      out.points.push_back(x);
+      out.errors.push_back(err);
+    }
+  }
+  if (out.tries > 0)
+    out.acceptance_rate = static_cast<double>(out.points.size()) / static_cast<double>(out.tries);
+  return out;
+}
+
+} // namespace demcal::diagnosis

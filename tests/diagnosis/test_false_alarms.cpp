@@ -1,0 +1,173 @@
+// Monte Carlo of part 1 on synthetic data whose noise follows the stated uncertainties exactly:
+// a model that matches within noise is flagged at the nominal rate, a bias of 4 u_val in one
+// group is found in that group and does not leak into the others.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <map>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "demcal/diagnosis/distributions.hpp"
+#include "demcal/diagnosis/observations.hpp"
+#include "demcal/diagnosis/statistics.hpp"
+#include "helpers.hpp"
+
+using namespace demcal::diagnosis;
+using demcal::diagnosis::testing::observation;
+
+namespace {
+
+constexpr int kDraws = 2000;
+constexpr double kAlpha = 0.05;
+// Two-sided 99.9 % normal quantile: the binomial intervals below are the normal approximation
+// n p +- 3.29 sqrt(n p (1 - p)), good to well under one count at n = 2000, p = 0.05.
+constexpr double kZ999 = 3.2905267314919255;
+
+// An FT4 campaign (one material, one block: every observation shares the calibrated inputs and
+// the preset) and a mixing experiment (its own block), with the truth as both D and S.
+std::vector<Observation> truth() {
+  std::vector<Observation> obs;
+  const std::string ft4 = "ft4/P_32", mix = "mix/dry_P_5_W_6";
+  // Relative components of FT4 energies: 2 % repeat scatter, 1.5 % seed, 2 % input, 3 % preset.
+  const auto energy = [&](const std::string& id, double v) {
+    obs.push_back(observation(id, v, v, 0.02 * v, 0.015 * v, 0.02 * v, 0.03 * v, ft4));
+  };
+  const double speeds[] = {100, 70, 40, 10};
+  for (double s : speeds)
+    energy(ft4_energy_id("P_32", s), 2200 * std::pow(100 / s, 0.15));
+  for (double s : {100.0, 40.0})
+    for (int d = 0; d < 4; ++d)
+      energy(ft4_segment_id("P_32", s, 10 * d, 10 * (d + 1)), 300 + 120 * d + (s < 50 ? 60 : 0));
+  obs.push_back(observation(bulk_density_id("P_32"), 1005.88, 1005.88, 3, 2, 4, 5, ft4));
+  // Chroma (C* about 20-30) of 8 points at 3 stops: instrument noise 0.3, seed 0.5; inputs and
+  // mesh correlated over the experiment.
+  for (double t : {0.0, 60.0, 120.0})
+    for (int p = 1; p <= 8; ++p) {
+      const double c = 22 + 0.8 * p + t / 60;
+      obs.push_back(observation(chroma_id("dry_P_5_W_6", t, p), c, c, 0.3, 0.5, 0.4, 0.3, mix));
+    }
+  for (double t : {0.0, 60.0, 120.0}) {
+    const double r = 0.9 * std::exp(-t / 100);
+    obs.push_back(observation(rsd_id("dry_P_5_W_6", t), r, r, 0.03, 0.04, 0.02, 0.02, mix));
+  }
+  obs.push_back(observation(fill_level_id("dry_P_5_W_6"), 20, 20, 0.5, 0.2, 0.3, 0.2, mix));
+  return obs;
+}
+
+// One synthetic experiment: D = truth + u_meas N, S = truth + u_seed N + (shared per block)
+// u_input N_in + u_num N_num, so the relative errors have the covariance of Eq. 1 (up to the
+// O(u_meas / D) effect of scaling by the noisy D).
+std::vector<Observation> draw(const std::vector<Observation>& t, std::mt19937_64& rng) {
+  std::map<std::string, std::pair<double, double>> block;
+  for (const Observation& o : t)
+    if (!block.count(o.block)) {
+      const double zi = standard_normal(rng);
+      block[o.block] = {zi, standard_normal(rng)};
+    }
+  std::vector<Observation> out = t;
+  for (Observation& o : out) {
+    const auto [zi, zn] = block.at(o.block);
+    o.measured += o.u_meas * standard_normal(rng);
+    o.predicted += o.u_seed * standard_normal(rng) + o.u_input * zi + o.u_num * zn;
+  }
+  return out;
+}
+
+struct Interval {
+  double lo, hi;
+};
+Interval binomial999(double p, int n) {
+  const double mean = p * n, sd = std::sqrt(n * p * (1 - p));
+  return {(mean - kZ999 * sd) / n, (mean + kZ999 * sd) / n};
+}
+
+} // namespace
+
+TEST_CASE("a model that matches within noise alarms at the nominal rate", "[montecarlo]") {
+  const std::vector<Observation> t = truth();
+  const std::vector<Group> groups = standard_groups(t);
+  REQUIRE(groups.size() == 14);
+  std::mt19937_64 rng(20240611);
+  GapOptions opt;
+  opt.alpha = kAlpha;
+  int global_alarms = 0, any_group_alarm = 0;
+  std::vector<double> sum_z(groups.size()), sum_z2(groups.size());
+  for (int d = 0; d < kDraws; ++d) {
+    const GapSummary s = compute_gap(draw(t, rng), groups, opt);
+    global_alarms += s.significant_global ? 1 : 0;
+    bool any = false;
+    for (std::size_t g = 0; g < groups.size(); ++g) {
+      sum_z[g] += s.groups[g].z;
+      sum_z2[g] += s.groups[g].z * s.groups[g].z;
+      any = any || s.groups[g].significant;
+    }
+    any_group_alarm += any ? 1 : 0;
+  }
+  const Interval nominal = binomial999(kAlpha, kDraws);
+  const double rate = static_cast<double>(global_alarms) / kDraws;
+  INFO("global false-alarm rate " << rate << ", allowed [" << nominal.lo << ", " << nominal.hi
+                                  << "]");
+  CHECK(rate >= nominal.lo);
+  CHECK(rate <= nominal.hi);
+  // Holm controls the family-wise rate at alpha (at most, as the groups are correlated).
+  const double family = static_cast<double>(any_group_alarm) / kDraws;
+  INFO("family-wise group alarm rate " << family);
+  CHECK(family <= nominal.hi);
+  // Every group's z is standard normal: u_val (Eq. 2) accounts for the block correlations. The
+  // 99.9 % bounds are Bonferroni-split over the groups (z 3.9): mean +- 3.9 / sqrt(n), variance
+  // +- 3.9 sqrt(2 / n).
+  for (std::size_t g = 0; g < groups.size(); ++g) {
+    const double mean = sum_z[g] / kDraws, var = sum_z2[g] / kDraws - mean * mean;
+    INFO(groups[g].name << ": mean z " << mean << ", var z " << var);
+    CHECK(std::abs(mean) < 3.9 / std::sqrt(kDraws));
+    CHECK(std::abs(var - 1.0) < 3.9 * std::sqrt(2.0 / kDraws));
+  }
+}
+
+TEST_CASE("a bias of 4 u_val in one group is flagged there and only there", "[montecarlo]") {
+  const std::vector<Observation> t = truth();
+  const std::vector<Group> groups = standard_groups(t);
+  std::size_t target = groups.size();
+  for (std::size_t g = 0; g < groups.size(); ++g)
+    if (groups[g].name == "ft4/P_32/Ef@40") target = g;
+  REQUIRE(target < groups.size());
+  // The bias shifts every member's relative error by 4 u_val of the group (computed at the truth).
+  const double bias = 4.0 * group_gap(t, groups[target]).u_val;
+  std::vector<Observation> biased_truth = t;
+  for (std::size_t m : groups[target].members)
+    biased_truth[m].predicted *= 1.0 + bias;
+
+  std::mt19937_64 rng_a(77), rng_b(77);
+  int flagged = 0, only_target = 0, clean_others = 0, other_changed = 0;
+  double sum_z = 0.0;
+  for (int d = 0; d < kDraws; ++d) {
+    // The same noise on the unbiased and the biased model: only the target's members differ.
+    const GapSummary plain = compute_gap(draw(t, rng_a), groups);
+    const GapSummary s = compute_gap(draw(biased_truth, rng_b), groups);
+    flagged += s.groups[target].significant ? 1 : 0;
+    sum_z += s.groups[target].z - plain.groups[target].z;
+    bool others = false;
+    for (std::size_t g = 0; g < groups.size(); ++g) {
+      if (g == target) continue;
+      others = others || s.groups[g].significant;
+      // Groups of other units (and the other FT4 groups) are untouched: no pooling across groups.
+      if (s.groups[g].gap != plain.groups[g].gap || s.groups[g].u_val != plain.groups[g].u_val)
+        ++other_changed;
+    }
+    only_target += (s.groups[target].significant && !others) ? 1 : 0;
+    clean_others += others ? 0 : 1;
+  }
+  CHECK(other_changed == 0);
+  CHECK(sum_z / kDraws == Approx(4.0).margin(0.05));
+  // Power of the first Holm step at 14 groups: Pr(|N(4, 1)| > z_{alpha / 28} = 2.91) = 0.86; the
+  // step-down can only add to it. The family-wise error over the 13 others is at most alpha.
+  const double power = static_cast<double>(flagged) / kDraws;
+  const double only = static_cast<double>(only_target) / static_cast<double>(flagged);
+  const double clean = static_cast<double>(clean_others) / kDraws;
+  INFO("flagged in " << power << " of draws; alone among those in " << only
+                     << "; no other group flagged in " << clean);
+  CHECK(power >= binomial999(0.86, kDraws).lo);
+  CHECK(only > 0.95);
+  CHECK(clean > 0.95);
+}

@@ -1,0 +1,127 @@
+// `demcal synth` (experiments/synth.hpp, docs/truth.md) at the micro preset: a truth with a
+// withheld effect becomes a dataset in exactly the format of real data, deterministic for a
+// seed, with no trace of the truth; it loads as calibration data and survives the CSV round
+// trip of `demcal export` / `demcal import`; bad truth files are refused with exit status 2
+// before anything is simulated or written.
+#include <catch2/catch.hpp>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "demcal/experiments/dataset.hpp"
+#include "demcal/experiments/ft4_calibration.hpp"
+#include "demcal/experiments/materials.hpp"
+#include "demcal/experiments/synth.hpp"
+#include "demcal_process.hpp"
+#include "temp_dir.hpp"
+
+using namespace demcal;
+using namespace demcal::experiments;
+using demcal::testing::run_demcal;
+
+namespace {
+
+const char* kTruth = R"({
+  "format": "demcal-truth", "schema_version": 1, "name": "micro_rate", "fidelity": "micro",
+  "seed": 4242,
+  "effects": {"rate_dependence": {"exponent": 0.6, "friction_log_slope": 0.2}},
+  "powders": {"P_5": {}, "W_6": {"parameters": {"mu_pp": 0.45}}},
+  "ft4": {"tip_speeds_mm_s": [100, 50], "repeats": 3, "stroke_mm": 10, "curve_step_mm": 2.5},
+  "mixing": [{"experiment": "dry_P_5_W_6", "stops_s": [0, 0.5]}]
+})";
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::ostringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+void write(const std::string& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary) << text;
+}
+
+} // namespace
+
+TEST_CASE("synth writes a deterministic dataset of the real format without a trace of the truth") {
+  demcal::testing::TempDir dir;
+  const std::string truth = dir.file("truth.json");
+  write(truth, kTruth);
+  const std::string bundle = dir.file("data.json");
+  const auto a = run_demcal({"synth", "--truth", truth, "--out", bundle});
+  INFO(a.out << a.err);
+  REQUIRE(a.rc == 0);
+  // Deterministic: the same truth and seed into a directory gives the same documents.
+  const auto b = run_demcal({"synth", "--truth", truth, "--out", dir.file("as_dir")});
+  REQUIRE(b.rc == 0);
+  const nlohmann::json all = nlohmann::json::parse(slurp(bundle));
+  CHECK(all["format"] == "demcal-dataset");
+  REQUIRE(all["documents"].size() == 3);
+  for (const nlohmann::json& doc : all["documents"])
+    CHECK(nlohmann::json::parse(
+              slurp(dir.file("as_dir/" + doc["name"].get<std::string>() + ".json"))) == doc);
+
+  // No trace of the truth: its effects, parameters and seeds are nowhere in the data.
+  const std::string text = slurp(bundle);
+  for (const char* secret :
+       {"rate_dependence", "friction_log_slope", "4242", "dem_parameters", "mu_pp", "effects"})
+    CHECK(text.find(secret) == std::string::npos);
+
+  // It loads as any dataset; the calibration reads its targets from it.
+  const Dataset d = load_dataset(bundle);
+  REQUIRE(d.materials.size() == 2);
+  REQUIRE(d.mixing.size() == 1);
+  const MaterialData& p5 = d.material("P_5");
+  REQUIRE(p5.measurements.ft4_bfe.size() == 4);
+  CHECK(p5.measurements.ft4_bfe[3].tip_speed_mm_s == 50.0);
+  CHECK(p5.measurements.ft4_bfe[0].Ec_curve.size() == 4);
+  CHECK(p5.measurements.bulk_density_kg_m3.has_value());
+  const Ft4Measurements t = calibration_targets(load_material("P_5"), bundle);
+  CHECK(t.repeats == 3);
+  CHECK(t.E_T_mJ > 0.0);
+  CHECK(t.has_bulk_density);
+  const MixingExperiment& mix = d.mixing_experiment("dry_P_5_W_6");
+  REQUIRE(mix.stops.size() == 2);
+  CHECK(mix.stops[1].readings.size() == 8);
+
+  // Same format as imported CSV: export the synthetic FT4 data and import it back.
+  const std::string p5_file = dir.file("as_dir/P_5.json");
+  const auto ex = run_demcal(
+      {"export", "ft4", "--material", "P_5", "--data", p5_file, "--out", dir.file("p5.csv")});
+  REQUIRE(ex.rc == 0);
+  const auto im = run_demcal({"import", "ft4", "--csv", dir.file("p5.csv"), "--material", "P_5",
+                              "--out", dir.file("p5_imported.json")});
+  INFO(im.err);
+  REQUIRE(im.rc == 0);
+  const MaterialData imported = load_dataset(dir.file("p5_imported.json")).material("P_5");
+  CHECK(imported.measurements.ft4_bfe.size() == p5.measurements.ft4_bfe.size());
+  for (std::size_t i = 0; i < p5.measurements.ft4_bfe.size(); ++i) {
+    CHECK(imported.measurements.ft4_bfe[i].E_T_mJ == p5.measurements.ft4_bfe[i].E_T_mJ);
+    CHECK(imported.measurements.ft4_bfe[i].Ec_curve == p5.measurements.ft4_bfe[i].Ec_curve);
+  }
+}
+
+TEST_CASE("synth refuses bad truth files with exit status 2 and writes nothing") {
+  demcal::testing::TempDir dir;
+  const std::string out = dir.file("out.json");
+  auto refused = [&](const std::string& text, const std::string& expect) {
+    const std::string truth = dir.file("bad.json");
+    write(truth, text);
+    const auto r = run_demcal({"synth", "--truth", truth, "--out", out});
+    INFO(r.err);
+    CHECK(r.rc == 2);
+    CHECK(r.err.find(expect) != std::string::npos);
+    CHECK(r.err.find(truth) != std::string::npos);
+    CHECK_FALSE(std::filesystem::exists(out));
+  };
+  const std::string head =
+      R"({"format": "demcal-truth", "schema_version": 1, "name": "bad", "fidelity": "micro", )";
+  refused(head + R"("effects": {"static_charge": {}}, "powders": {"P_5": {}}})",
+          "/effects/static_charge: unknown effect");
+  refused(head + R"("effects": {"wall_adhesion": {"pull_off_ratio": 9}}, "powders": {"P_5": {}}})",
+          "/effects/wall_adhesion/pull_off_ratio");
+  refused(head + R"("powders": {"P_99": {}}})", "/powders/P_99");
+  refused(head + R"("powders": {"P_5": {}}, "mixing": [{"experiment": "dry_P_5_W_6"}]})",
+          "not among the truth's powders");
+  refused(head + R"("powders": {"P_5": {"parameters": {"e": 1.5}}}})", "/powders/P_5/parameters/e");
+}
