@@ -19,7 +19,8 @@ add_library(demcal_calibration
   src/summary.cpp
   src/config.cpp
   src/compare.cpp
-  src/report.cpp)
+  src/report.cpp
+  src/batch.cpp)
 add_library(demcal::calibration ALIAS demcal_calibration)
 set_target_properties(demcal_calibration PROPERTIES EXPORT_NAME calibration
   OUTPUT_NAME demcal_calibration)

@@ -29,6 +29,12 @@ const Command kCommands[] = {
      cmd_synth},
     {"effects", "list the effect library (unmodelled effects): effects [--markdown]", cmd_effects},
 #endif
+#if defined(DEMCAL_HAVE_EXPERIMENTS) && defined(DEMCAL_HAVE_DIAGNOSIS)
+    {"diagnose",
+     "where the sim-to-real gap lies: diagnose --data FILE|DIR [--material M | --calibration ID] "
+     "[--holdout SPEC] [--fidelity quick] [--jobs N] [--db FILE] [--out DIR]",
+     cmd_diagnose},
+#endif
     {"design", "print a DOE plan: design --design KIND --factors FILE.json", cmd_design},
     {"runs", "list, show or export stored runs: runs list|show ID|export [--db FILE]", cmd_runs},
     {"campaigns",

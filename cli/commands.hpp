@@ -31,6 +31,8 @@ int cmd_export(Args& args);
 int cmd_synth(Args& args);
 /// `effects`: the effect library (cmd_synth.cpp).
 int cmd_effects(Args& args);
+/// `diagnose`: the sim-to-real gap (cmd_diagnose.cpp).
+int cmd_diagnose(Args& args);
 int cmd_runs(Args& args);
 int cmd_campaigns(Args& args);
 /// `campaigns run`: cmd_campaigns hands its arguments over untouched (cmd_campaign_run.cpp).

@@ -1,0 +1,78 @@
+#pragma once
+// `demcal diagnose`, part 1 (docs/diagnosis.md, "The diagnose command"): where a calibrated model
+// misses the measurements, measured against a validation uncertainty. Options in, result out:
+//   dataset -> observations (measured values and their scatter) -> the holdout split ->
+//   calibrated parameter sets (a stored calibration, given files, or a calibration run now) ->
+//   predictions of every observation (replicas at several seeds, each run stored) ->
+//   u_val = (u_meas, u_seed, u_input, u_num) -> per-group gaps, the global chi-square test and
+//   Holm-corrected group flags (statistics.hpp) -> diagnosis.json, report.md with SVG plots.
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "demcal/calibration/simulator.hpp"
+#include "demcal/diagnosis/observations.hpp"
+#include "demcal/diagnosis/statistics.hpp"
+
+namespace demcal::diagnosis {
+
+struct DiagnoseOptions {
+  std::string data;                   // --data FILE|DIR
+  std::vector<std::string> materials; // --material (empty: every material of the dataset)
+  /// --calibration ID: a stored calibration (db calibrations table) of one material.
+  std::optional<std::int64_t> calibration;
+  /// --parameters MATERIAL=FILE: calibrated sets given as parameter files (no calibration run).
+  std::map<std::string, std::string> parameter_files;
+  std::string holdout; // --holdout SPEC ("" = default)
+  std::string fidelity = "quick";
+  int jobs = 1;
+  std::string db = "demcal.sqlite";
+  std::string out = "diagnosis";
+  int replicas = 2; // seeds per predicted condition (u_seed)
+  /// Parameter sets drawn from the calibration's in-tolerance set and simulated (u_input); 0, or
+  /// no calibration campaign to draw from: u_input is not estimated (the report says so).
+  int input_samples = 2;
+  /// Relative discretisation error of the preset (u_num); negative: the preset's documented
+  /// value (docs/diagnosis.md, "u_num").
+  double u_num = -1.0;
+  double segment_mm = 10.0; // depth segments of E_f
+  /// FT4 test stroke [mm]; must be the data's (70 mm for the instrument; shorter only for quick
+  /// looks and tests on data synthesised with the same stroke).
+  double stroke_mm = 70.0;
+  // Calibration when none is given (as `demcal calibrate`).
+  std::string design = "pb12";
+  int refine = 3;
+  double tolerance_percent = 3.0;
+};
+
+struct DiagnoseProgress {
+  std::string message;
+};
+
+struct DiagnoseResult {
+  nlohmann::json diagnosis; // what DIR/diagnosis.json holds
+  std::string report;       // DIR/report.md
+  GapSummary gap;
+  std::vector<Observation> observations;
+  std::vector<std::string> summary; // lines for the terminal
+  double wall_time = 0.0;
+};
+
+/// The preset's documented u_num (relative).
+double preset_u_num(const std::string& fidelity);
+
+/// Checks everything that can be checked before a simulation (InputError, exit status 2): the
+/// dataset, a material named without data, no held-out data, a calibration of another material
+/// or fidelity, parameter files.
+void validate(const DiagnoseOptions& options);
+
+/// Runs the diagnosis and writes DIR/diagnosis.json, DIR/report.md and the SVG plots.
+DiagnoseResult diagnose(const DiagnoseOptions& options,
+                        const calibration::SimulatorRegistry& registry,
+                        const std::function<void(const DiagnoseProgress&)>& progress = {});
+
+} // namespace demcal::diagnosis

@@ -1,0 +1,575 @@
+#include "demcal/diagnosis/diagnose.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <set>
+#include <sstream>
+
+#include "demcal/calibration/batch.hpp"
+#include "demcal/calibration/compare.hpp"
+#include "demcal/calibration/config.hpp"
+#include "demcal/db/store.hpp"
+#include "demcal/diagnosis/holdout.hpp"
+#include "demcal/experiments/dataset.hpp"
+#include "demcal/experiments/ft4_calibration.hpp"
+#include "demcal/experiments/ft4_simulator.hpp"
+#include "demcal/experiments/materials.hpp"
+#include "demcal/experiments/mixer_observables.hpp"
+#include "demcal/util/error.hpp"
+#include "demcal/util/format.hpp"
+#include "demcal/util/json_input.hpp"
+#include "demcal/util/svg.hpp"
+
+namespace demcal::diagnosis {
+
+namespace fs = std::filesystem;
+using experiments::Ft4Parameters;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Measurement uncertainties the datasets do not carry (docs/diagnosis.md, "Measurement
+// uncertainty"): the FT4's repeatability when a speed has a single test and the dataset states
+// no CV; the split-bed bulk density (one value per material in every dataset); the
+// colorimeter's chroma (one reading per scoop); the fill level (read off a ruler).
+constexpr double kDefaultFt4Cv = 0.03;
+constexpr double kBulkDensityCv = 0.01;
+constexpr double kChromaU = 0.5;
+constexpr double kFillLevelU = 1.0; // % of the vessel volume
+
+struct Ft4Condition {
+  std::string material;
+  double tip_speed = 100.0; // mm/s
+};
+
+/// What the dataset says, as observations with D and u_meas (S filled in later).
+struct Measured {
+  std::vector<Observation> obs;
+  std::vector<Ft4Condition> ft4; // conditions to simulate
+  std::vector<const experiments::MixingExperiment*> mixing;
+};
+
+double mean(const std::vector<double>& v) {
+  double s = 0.0;
+  for (double x : v)
+    s += x;
+  return v.empty() ? 0.0 : s / static_cast<double>(v.size());
+}
+
+double interpolate(const calibration::Curve& c, double x) {
+  if (c.empty()) return std::nan("");
+  if (x <= c.front().first) return c.front().second;
+  for (std::size_t i = 1; i < c.size(); ++i)
+    if (c[i].first >= x) {
+      const double w =
+          c[i].first > c[i - 1].first ? (x - c[i - 1].first) / (c[i].first - c[i - 1].first) : 1.0;
+      return c[i - 1].second + w * (c[i].second - c[i - 1].second);
+    }
+  return c.back().second;
+}
+
+std::string speed_text(double v) {
+  return fmt_g(v, 6);
+}
+
+Measured measured_observations(const experiments::Dataset& d,
+                               const std::vector<std::string>& materials, double segment_mm) {
+  Measured m;
+  for (const std::string& name : materials) {
+    const experiments::MaterialData& md = d.material(name);
+    std::map<double, std::vector<const experiments::Ft4BfeResult*>> by_speed;
+    for (const experiments::Ft4BfeResult& t : md.measurements.ft4_bfe)
+      by_speed[t.tip_speed_mm_s].push_back(&t);
+    // The FT4's repeatability: the repeats at the calibration speed, else a stated CV.
+    double cv = kDefaultFt4Cv;
+    if (auto it = by_speed.find(100.0); it != by_speed.end()) {
+      std::vector<double> e;
+      for (const auto* t : it->second)
+        e.push_back(t->E_T_mJ);
+      if (e.size() >= 2) {
+        cv = replica_sd(e) / mean(e);
+      } else if (it->second.front()->cv_percent) {
+        cv = *it->second.front()->cv_percent / 100.0;
+      }
+    }
+    for (const auto& [v, tests] : by_speed) {
+      const std::string block = "ft4/" + name + "@" + speed_text(v);
+      std::vector<double> e;
+      for (const auto* t : tests)
+        e.push_back(t->E_T_mJ);
+      Observation o;
+      o.id = ft4_energy_id(name, v);
+      o.measured = mean(e);
+      o.u_meas = e.size() >= 2 ? measurement_u(e) : cv * std::abs(o.measured);
+      o.block = block;
+      m.obs.push_back(o);
+      // E_f per depth segment from the mean E_c(z) of the repeats that have a curve.
+      std::vector<const experiments::Ft4BfeResult*> curves;
+      for (const auto* t : tests)
+        if (t->Ec_curve.size() >= 2) curves.push_back(t);
+      if (!curves.empty()) {
+        double depth = 1e300;
+        for (const auto* t : curves)
+          depth = std::min(depth, t->Ec_curve.back().first);
+        for (double z0 = 0.0; z0 + segment_mm <= depth + 1e-9; z0 += segment_mm) {
+          std::vector<double> ef;
+          for (const auto* t : curves) {
+            const calibration::Curve c(t->Ec_curve.begin(), t->Ec_curve.end());
+            ef.push_back(interpolate(c, z0 + segment_mm) - (z0 > 0.0 ? interpolate(c, z0) : 0.0));
+          }
+          Observation s;
+          s.id = ft4_segment_id(name, v, z0, z0 + segment_mm);
+          s.measured = mean(ef);
+          s.u_meas = cv * std::abs(s.measured) / std::sqrt(static_cast<double>(ef.size()));
+          s.block = block;
+          m.obs.push_back(s);
+        }
+      }
+      m.ft4.push_back({name, v});
+    }
+    if (md.measurements.bulk_density_kg_m3) {
+      Observation o;
+      o.id = bulk_density_id(name);
+      o.measured = md.measurements.bulk_density_kg_m3->value;
+      o.u_meas = kBulkDensityCv * o.measured;
+      o.block = "ft4/" + name + "@100";
+      m.obs.push_back(o);
+    }
+  }
+  for (const experiments::MixingExperiment& x : d.mixing) {
+    const bool ours = std::all_of(x.powders.begin(), x.powders.end(), [&](const auto& p) {
+      return std::find(materials.begin(), materials.end(), p.material) != materials.end();
+    });
+    if (!ours) continue;
+    m.mixing.push_back(&x);
+    const std::string block = "mix/" + x.name;
+    for (const experiments::MixingStop& s : x.stops) {
+      std::vector<double> chroma;
+      for (const experiments::LabReading& r : s.readings) {
+        Observation o;
+        o.id = chroma_id(x.name, s.time_s, r.point);
+        o.measured = std::hypot(r.a, r.b); // seed Eq. 20
+        o.u_meas = kChromaU;
+        o.block = block;
+        m.obs.push_back(o);
+        chroma.push_back(o.measured);
+      }
+      Observation o;
+      o.id = rsd_id(x.name, s.time_s);
+      o.measured = experiments::rsd_population(chroma); // seed Eq. 21
+      // Standard error of a coefficient of variation of n normal readings, CV / sqrt(2 (n - 1)),
+      // plus the colorimeter noise carried through the mean.
+      const double n = static_cast<double>(chroma.size());
+      o.u_meas = std::hypot(o.measured / std::sqrt(2.0 * (n - 1.0)), kChromaU / mean(chroma));
+      o.block = block;
+      if (std::isfinite(o.measured)) m.obs.push_back(o);
+    }
+    Observation f;
+    f.id = fill_level_id(x.name);
+    f.measured = x.fill_level_percent.value;
+    f.u_meas = kFillLevelU;
+    f.block = block;
+    m.obs.push_back(f);
+  }
+  return m;
+}
+
+std::vector<std::string> dataset_materials(const experiments::Dataset& d,
+                                           const DiagnoseOptions& o) {
+  if (!o.materials.empty()) {
+    for (const std::string& name : o.materials)
+      d.material(name); // InputError when the dataset lacks it
+    return o.materials;
+  }
+  std::vector<std::string> out;
+  for (const experiments::MaterialData& m : d.materials)
+    if (!m.measurements.ft4_bfe.empty()) out.push_back(m.name);
+  if (out.empty()) throw InputError(o.data + ": the dataset has no FT4 measurements to diagnose");
+  return out;
+}
+
+/// A calibrated set and where it comes from.
+struct Calibrated {
+  Ft4Parameters parameters;
+  std::string source;
+  std::optional<db::CampaignId> campaign;
+};
+
+} // namespace
+
+double preset_u_num(const std::string& fidelity) {
+  // docs/diagnosis.md, "u_num": the relative change of E_T between consecutive presets that the
+  // FT4 convergence study brackets; an estimate until the convergence tables of docs/ft4.md give
+  // every preset its own (override with --u-num).
+  if (fidelity == "micro") return 0.15;
+  if (fidelity == "quick") return 0.08;
+  if (fidelity == "standard") return 0.04;
+  return 0.02;
+}
+
+void validate(const DiagnoseOptions& o) {
+  if (o.replicas < 1 || o.replicas > 50) throw InputError("--replicas must be in [1, 50]");
+  if (o.input_samples < 0 || o.input_samples > 50)
+    throw InputError("--input-samples must be in [0, 50]");
+  if (o.jobs < 1) throw InputError("--jobs must be >= 1");
+  if (!(o.segment_mm > 0.0)) throw InputError("--segment must be > 0 mm");
+  if (!(o.stroke_mm >= 5.0 && o.stroke_mm <= 75.0))
+    throw InputError("--stroke " + fmt_g(o.stroke_mm, 6) + " mm is outside [5, 75] mm");
+  experiments::ft4_preset(o.fidelity);
+  const experiments::Dataset d = experiments::load_dataset(o.data);
+  const std::vector<std::string> materials = dataset_materials(d, o);
+  for (const auto& [name, file] : o.parameter_files) {
+    if (std::find(materials.begin(), materials.end(), name) == materials.end())
+      throw InputError("--parameters " + name + "=" + file + ": " + name +
+                       " is not a material being diagnosed");
+    experiments::load_parameters(file);
+  }
+  const Measured m = measured_observations(d, materials, o.segment_mm);
+  validate_observations([&] {
+    std::vector<Observation> v = m.obs;
+    for (Observation& x : v)
+      x.predicted = x.measured;
+    return v;
+  }());
+  const HoldoutSpec spec = o.holdout.empty() ? default_holdout_spec() : parse_holdout(o.holdout);
+  const HoldoutSplit split = split_observations(m.obs, spec);
+  if (split.holdout.empty())
+    throw InputError(o.data + ": the dataset has no held-out data under the holdout split (" +
+                     (o.holdout.empty() ? std::string("default: calibration on E_T at 100 mm/s "
+                                                      "and the bulk density")
+                                        : o.holdout) +
+                     "): nothing to diagnose beyond what the calibration fitted");
+  if (o.calibration) {
+    if (!fs::exists(o.db)) throw InputError(o.db + ": no store to read --calibration from");
+    db::Store store(o.db, db::OpenMode::read_only);
+    const auto cal = store.calibration(db::CalibrationId{*o.calibration});
+    if (!cal)
+      throw InputError("--calibration " + std::to_string(*o.calibration) +
+                       ": no such calibration in " + o.db);
+    if (materials.size() != 1)
+      throw InputError("--calibration " + std::to_string(*o.calibration) +
+                       " calibrates one material: give --material too");
+  }
+}
+
+DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRegistry& registry,
+                        const std::function<void(const DiagnoseProgress&)>& progress) {
+  const Clock::time_point start = Clock::now();
+  auto say = [&](const std::string& s) {
+    if (progress) progress({s});
+  };
+  validate(o);
+  const experiments::Dataset d = experiments::load_dataset(o.data);
+  const std::vector<std::string> materials = dataset_materials(d, o);
+  Measured m = measured_observations(d, materials, o.segment_mm);
+  const HoldoutSpec spec = o.holdout.empty() ? default_holdout_spec() : parse_holdout(o.holdout);
+  const HoldoutSplit split = split_observations(m.obs, spec);
+  db::Store store(o.db);
+  std::vector<db::RunId> runs;
+
+  // 1. The calibrated parameter sets.
+  std::map<std::string, Calibrated> cal;
+  for (const std::string& name : materials) {
+    Calibrated c;
+    if (auto it = o.parameter_files.find(name); it != o.parameter_files.end()) {
+      c.parameters = experiments::load_parameters(it->second);
+      c.source = "parameter file " + it->second;
+    } else if (o.calibration) {
+      const auto rec = store.calibration(db::CalibrationId{*o.calibration});
+      const auto camp = store.campaign(rec->campaign);
+      auto sim = calibration::rebuild_simulator(*camp, registry);
+      const auto* ft4 = dynamic_cast<const experiments::Ft4Simulator*>(sim.get());
+      if (!ft4) throw InputError("--calibration: its campaign is not an FT4 calibration");
+      if (ft4->material() != name)
+        throw InputError("--calibration " + std::to_string(*o.calibration) + " calibrates " +
+                         ft4->material() + ", not " + name);
+      if (ft4->fidelity() != o.fidelity)
+        throw InputError("--calibration " + std::to_string(*o.calibration) + " was made at the " +
+                         ft4->fidelity() + " preset, not " + o.fidelity);
+      c.parameters = ft4->parameters_for(rec->optimum.get<calibration::Parameters>());
+      c.source = "stored calibration " + std::to_string(*o.calibration);
+      c.campaign = rec->campaign;
+    } else {
+      say("calibrating " + name + " at the " + o.fidelity + " preset");
+      const experiments::MaterialFile mf = experiments::load_material(name);
+      const experiments::Ft4Measurements meas = experiments::calibration_targets(mf, o.data);
+      experiments::CalibrateSettings s;
+      s.fidelity = o.fidelity;
+      s.design = o.design;
+      s.refine = o.refine;
+      s.tolerance_percent = o.tolerance_percent;
+      const nlohmann::json doc = experiments::ft4_campaign_document(mf, meas, s);
+      const calibration::CampaignFile file =
+          calibration::parse_campaign(doc, "diagnose: calibrate " + name, registry);
+      const calibration::Campaign campaign = calibration::make_campaign(file, o.jobs);
+      const calibration::Summary sum = campaign.run(store);
+      const calibration::Round* best = sum.best_round();
+      if (!best)
+        throw std::runtime_error("diagnose: the calibration of " + name +
+                                 " failed: " + sum.message);
+      const auto& sim = dynamic_cast<const experiments::Ft4Simulator&>(*file.simulator);
+      c.parameters = sim.parameters_for(best->optimum);
+      c.source = "calibration campaign " + std::to_string(sum.campaign.value) +
+                 " (verified error " +
+                 fmt_g(100.0 * sum.verified_error().value_or(std::nan("")), 3) + " %)";
+      c.campaign = sum.campaign;
+    }
+    c.parameters.material = name;
+    cal[name] = c;
+  }
+
+  // 2. Predictions: every condition with the calibrated sets, `replicas` seeds each.
+  db::CampaignSpec cs;
+  cs.name = "diagnose " + o.data + " " + o.fidelity;
+  cs.design = "diagnosis";
+  cs.fidelity = o.fidelity;
+  cs.config = {{"diagnose", o.data}, {"fidelity", o.fidelity}};
+  const db::CampaignId diag = store.open_campaign(cs);
+  std::map<std::string, std::vector<double>> predicted; // observation id -> replica values
+  for (const Ft4Condition& c : m.ft4) {
+    experiments::Ft4Options fo;
+    fo.preset = o.fidelity;
+    fo.tip_speed = c.tip_speed * 1e-3;
+    fo.stroke = o.stroke_mm * 1e-3;
+    fo.threads = 1;
+    const experiments::Ft4Simulator sim(fo, cal[c.material].parameters);
+    std::vector<calibration::BatchRun> batch;
+    for (int k = 0; k < o.replicas; ++k)
+      batch.push_back({{}, k + 1, "prediction"});
+    say("predicting FT4 " + c.material + " at " + speed_text(c.tip_speed) + " mm/s (" +
+        std::to_string(o.replicas) + " seeds)");
+    for (const calibration::BatchOutcome& b :
+         calibration::evaluate_batch(sim, store, diag, batch, o.jobs)) {
+      runs.push_back(b.id);
+      if (b.status != db::RunStatus::done) continue;
+      predicted[ft4_energy_id(c.material, c.tip_speed)].push_back(b.scalars.at("E_T"));
+      if (c.tip_speed == 100.0)
+        predicted[bulk_density_id(c.material)].push_back(b.scalars.at("bulk_density"));
+      if (auto it = b.curves.find("E_c"); it != b.curves.end())
+        for (const Observation& ob : m.obs) {
+          const ObservationId id = parse_id(ob.id);
+          if (id.kind != Observable::ft4_segment || id.subject != c.material ||
+              id.tip_speed != c.tip_speed)
+            continue;
+          predicted[ob.id].push_back(
+              interpolate(it->second, id.depth_to_mm) -
+              (id.depth_from_mm > 0.0 ? interpolate(it->second, id.depth_from_mm) : 0.0));
+        }
+    }
+  }
+  // Mixing: the "mixer" simulator kind with both calibrated sets, when the registry has it.
+  std::vector<std::string> notes;
+  if (!m.mixing.empty()) {
+    const calibration::SimulatorKind* kind = registry.find("mixer");
+    if (!kind) {
+      notes.push_back("mixing data not diagnosed: this build has no mixer simulator");
+    } else {
+      fs::create_directories(fs::path(o.out) / "parameters");
+      for (const experiments::MixingExperiment* x : m.mixing) {
+        nlohmann::json j = {{"kind", "mixer"}, {"experiment", x->file}, {"fidelity", o.fidelity}};
+        std::vector<double> stops;
+        for (const experiments::MixingStop& s : x->stops)
+          stops.push_back(s.time_s);
+        j["stops_s"] = stops;
+        for (const experiments::MixingPowder& p : x->powders) {
+          const std::string file =
+              (fs::path(o.out) / "parameters" / (p.material + ".json")).string();
+          experiments::save_parameters(cal[p.material].parameters, file);
+          j["materials"][p.material] = {{"params", file}};
+        }
+        const auto sim = kind->make(JsonNode(j, "diagnose mixer"));
+        std::vector<calibration::BatchRun> batch;
+        for (int k = 0; k < o.replicas; ++k)
+          batch.push_back({{}, k + 1, "prediction"});
+        say("predicting mixing " + x->name);
+        for (const calibration::BatchOutcome& b :
+             calibration::evaluate_batch(*sim, store, diag, batch, o.jobs)) {
+          runs.push_back(b.id);
+          if (b.status != db::RunStatus::done) continue;
+          for (const Observation& ob : m.obs) {
+            const ObservationId id = parse_id(ob.id);
+            if (id.subject != x->name) continue;
+            std::string key;
+            if (id.kind == Observable::chroma)
+              key = "chroma@" + fmt_g(id.time_s, 6) + "s/p" + std::to_string(id.point);
+            else if (id.kind == Observable::rsd)
+              key = "rsd_chroma@" + fmt_g(id.time_s, 6) + "s";
+            else if (id.kind == Observable::fill_level)
+              key = "fill_level";
+            if (auto it = b.scalars.find(key); it != b.scalars.end())
+              predicted[ob.id].push_back(it->second);
+          }
+        }
+      }
+    }
+  }
+
+  // 3. Observations with S and u_val.
+  const double u_num = o.u_num >= 0.0 ? o.u_num : preset_u_num(o.fidelity);
+  std::vector<Observation> all;
+  std::vector<std::size_t> missing;
+  for (const Observation& ob : m.obs) {
+    const auto it = predicted.find(ob.id);
+    if (it == predicted.end() || it->second.empty()) {
+      notes.push_back("no prediction for " + ob.id + " (its runs failed or it is not simulated)");
+      continue;
+    }
+    Observation x = ob;
+    x.predicted = mean(it->second);
+    x.u_seed = it->second.size() >= 2 ? measurement_u(it->second) : 0.0;
+    x.u_num = u_num * std::abs(x.predicted);
+    all.push_back(x);
+  }
+  if (o.input_samples == 0 || std::none_of(cal.begin(), cal.end(), [](const auto& kv) {
+        return kv.second.campaign.has_value();
+      }))
+    notes.push_back("u_input not estimated (no calibration campaign to sample the in-tolerance "
+                    "set from, or --input-samples 0): u_val may be too small");
+  const HoldoutSplit final_split = split_observations(all, spec);
+  std::vector<Observation> held, fitted;
+  for (std::size_t i : final_split.holdout)
+    held.push_back(all[i]);
+  for (std::size_t i : final_split.calibrate)
+    fitted.push_back(all[i]);
+  if (held.empty()) throw std::runtime_error("diagnose: no held-out observation has a prediction");
+  const GapSummary gap = compute_gap(held, standard_groups(held));
+  const GapSummary on_calibration =
+      fitted.empty() ? GapSummary{} : compute_gap(fitted, standard_groups(fitted));
+
+  // 4. Outputs.
+  DiagnoseResult r;
+  r.gap = gap;
+  r.observations = all;
+  nlohmann::json groups = nlohmann::json::array();
+  for (const GroupGap& g : gap.groups)
+    groups.push_back(to_json(g));
+  nlohmann::json obs = nlohmann::json::array();
+  for (const Observation& x : all)
+    obs.push_back({{"id", x.id},
+                   {"measured", x.measured},
+                   {"predicted", x.predicted},
+                   {"u_meas", x.u_meas},
+                   {"u_seed", x.u_seed},
+                   {"u_input", x.u_input},
+                   {"u_num", x.u_num},
+                   {"role", role_of(spec, x.id) == Role::calibrate ? "calibration" : "held_out"}});
+  nlohmann::json run_ids = nlohmann::json::array();
+  for (const db::RunId& id : runs)
+    run_ids.push_back(id.value);
+  nlohmann::json calibrations = nlohmann::json::object();
+  for (const auto& [name, c] : cal)
+    calibrations[name] = {{"source", c.source}, {"parameters", experiments::to_json(c.parameters)}};
+  r.wall_time = std::chrono::duration<double>(Clock::now() - start).count();
+  r.diagnosis = {
+      {"verdict", gap.verdict},
+      {"effects_named", nlohmann::json::array()},
+      {"ranking", nlohmann::json::array()},
+      {"groups", groups},
+      {"runs", run_ids},
+      {"global", {{"chi2", gap.chi2}, {"dof", gap.dof}, {"p", gap.p_global}, {"alpha", gap.alpha}}},
+      {"calibration_data", to_json(on_calibration)},
+      {"calibrations", calibrations},
+      {"observations", obs},
+      {"holdout", o.holdout.empty() ? "default" : o.holdout},
+      {"fidelity", o.fidelity},
+      {"replicas", o.replicas},
+      {"u_num_relative", u_num},
+      {"notes", notes},
+      {"wall_time_s", r.wall_time}};
+
+  std::ostringstream md;
+  md << "# Diagnosis of " << o.data << "\n\n"
+     << "Verdict: **" << gap.verdict << "** (global chi-square " << fmt_g(gap.chi2, 4) << " on "
+     << gap.dof << " held-out observations, p = " << fmt_g(gap.p_global, 3) << ", alpha "
+     << fmt_g(gap.alpha, 2) << "). Fidelity " << o.fidelity << ", " << o.replicas
+     << " seeds per prediction, u_num " << fmt_g(100.0 * u_num, 3) << " % of the prediction, "
+     << "wall time " << fmt_g(r.wall_time, 4) << " s.\n\n## Calibrations\n\n";
+  for (const auto& [name, c] : cal)
+    md << "- " << name << ": " << c.source << "\n";
+  md << "\n## Held-out groups\n\n| group | n | gap | u_val | z | p (Holm) | significant |\n"
+     << "|---|---|---|---|---|---|---|\n";
+  for (const GroupGap& g : gap.groups)
+    md << "| " << g.group << " | " << g.n << " | " << fmt_g(100.0 * g.gap, 3) << " % | "
+       << fmt_g(100.0 * g.u_val, 3) << " % | " << fmt_g(g.z, 3) << " | " << fmt_g(g.p_holm, 3)
+       << " | " << (g.significant ? "yes" : "no") << " |\n";
+  md << "\n## Observations\n\n| id | role | measured | predicted | u_meas | u_seed | u_num |\n"
+     << "|---|---|---|---|---|---|---|\n";
+  for (const Observation& x : all)
+    md << "| " << x.id << " | "
+       << (role_of(spec, x.id) == Role::calibrate ? "calibration" : "held out") << " | "
+       << fmt_g(x.measured, 5) << " | " << fmt_g(x.predicted, 5) << " | " << fmt_g(x.u_meas, 3)
+       << " | " << fmt_g(x.u_seed, 3) << " | " << fmt_g(x.u_num, 3) << " |\n";
+  if (!notes.empty()) {
+    md << "\n## Notes\n\n";
+    for (const std::string& n : notes)
+      md << "- " << n << "\n";
+  }
+
+  // Plots: E_f per depth segment at each tip speed (measured, predicted, the u_val band).
+  fs::create_directories(o.out);
+  md << "\n## Plots\n\n";
+  for (const Ft4Condition& c : m.ft4) {
+    LinePlot p;
+    p.title = c.material + " at " + speed_text(c.tip_speed) + " mm/s: flow energy per segment";
+    p.x_label = "depth below the surface [mm]";
+    p.y_label = "E_f [mJ]";
+    LineSeries meas{"measured", {}, true, false}, pred{"predicted", {}, true, false},
+        lo{"predicted - u_val", {}, false, true}, hi{"predicted + u_val", {}, false, true};
+    for (const Observation& x : all) {
+      const ObservationId id = parse_id(x.id);
+      if (id.kind != Observable::ft4_segment || id.subject != c.material ||
+          id.tip_speed != c.tip_speed)
+        continue;
+      const double z = 0.5 * (id.depth_from_mm + id.depth_to_mm);
+      const double u = std::sqrt(x.u_meas * x.u_meas + x.u_seed * x.u_seed + x.u_input * x.u_input +
+                                 x.u_num * x.u_num);
+      meas.points.emplace_back(z, x.measured);
+      pred.points.emplace_back(z, x.predicted);
+      lo.points.emplace_back(z, x.predicted - u);
+      hi.points.emplace_back(z, x.predicted + u);
+    }
+    if (meas.points.empty()) continue;
+    p.series = {meas, pred, lo, hi};
+    const std::string file = "ef_" + c.material + "_" + speed_text(c.tip_speed) + ".svg";
+    experiments::write_file_atomically((fs::path(o.out) / file).string(), svg_lines(p));
+    md << "![" << p.title << "](" << file << ")\n\n";
+  }
+  for (const experiments::MixingExperiment* x : m.mixing) {
+    LinePlot p;
+    p.title = x->name + ": chroma RSD over time";
+    p.x_label = "mixing time [s]";
+    p.y_label = "RSD of chroma";
+    LineSeries meas{"measured", {}, true, false}, pred{"predicted", {}, true, false};
+    for (const Observation& ob : all) {
+      const ObservationId id = parse_id(ob.id);
+      if (id.kind != Observable::rsd || id.subject != x->name) continue;
+      meas.points.emplace_back(id.time_s, ob.measured);
+      pred.points.emplace_back(id.time_s, ob.predicted);
+    }
+    if (meas.points.empty()) continue;
+    p.series = {meas, pred};
+    const std::string file = "rsd_" + x->name + ".svg";
+    experiments::write_file_atomically((fs::path(o.out) / file).string(), svg_lines(p));
+    md << "![" << p.title << "](" << file << ")\n\n";
+  }
+  r.report = md.str();
+  experiments::write_file_atomically((fs::path(o.out) / "diagnosis.json").string(),
+                                     r.diagnosis.dump(2) + "\n");
+  experiments::write_file_atomically((fs::path(o.out) / "report.md").string(), r.report);
+
+  r.summary.push_back("verdict: " + gap.verdict + " (chi2 " + fmt_g(gap.chi2, 4) + " on " +
+                      std::to_string(gap.dof) +
+                      " held-out observations, p = " + fmt_g(gap.p_global, 3) + ")");
+  for (const GroupGap& g : gap.groups)
+    r.summary.push_back(g.group + ": gap " + fmt_g(100.0 * g.gap, 3) + " %, u_val " +
+                        fmt_g(100.0 * g.u_val, 3) + " %, z " + fmt_g(g.z, 3) +
+                        (g.significant ? " (significant)" : ""));
+  for (const std::string& n : notes)
+    r.summary.push_back("note: " + n);
+  return r;
+}
+
+} // namespace demcal::diagnosis

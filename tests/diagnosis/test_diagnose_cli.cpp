@@ -1,0 +1,92 @@
+// `demcal diagnose` part 1 end to end at the micro preset (docs/diagnosis.md): data synthesised
+// by `demcal synth` from a truth with no effect (the calibrated set is the truth's) gives
+// `no_significant_gap` with every output written; bad input is refused with exit status 2
+// before any simulation.
+#include <catch2/catch.hpp>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "demcal/experiments/materials.hpp"
+#include "demcal_process.hpp"
+#include "temp_dir.hpp"
+
+using demcal::testing::run_demcal;
+
+namespace {
+
+std::string slurp(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::ostringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+void write(const std::string& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary) << text;
+}
+
+const char* kNullTruth = R"({
+  "format": "demcal-truth", "schema_version": 1, "name": "null_micro", "fidelity": "micro",
+  "seed": 77, "powders": {"P_5": {}},
+  "ft4": {"tip_speeds_mm_s": [100, 50], "repeats": 3, "stroke_mm": 15}
+})";
+
+} // namespace
+
+TEST_CASE("diagnose finds no significant gap on synthetic data from the calibrated model itself") {
+  demcal::testing::TempDir dir;
+  write(dir.file("truth.json"), kNullTruth);
+  const auto s =
+      run_demcal({"synth", "--truth", dir.file("truth.json"), "--out", dir.file("d.json")});
+  REQUIRE(s.rc == 0);
+  // The calibrated set is the truth's own: the material's default parameter set.
+  demcal::experiments::save_parameters(demcal::experiments::load_material("P_5").defaults,
+                                       dir.file("p5.json"));
+  const auto r = run_demcal({"diagnose", "--data", dir.file("d.json"), "--parameters",
+                             "P_5=" + dir.file("p5.json"), "--fidelity", "micro", "--stroke", "15",
+                             "--db", dir.file("s.sqlite"), "--out", dir.file("out")});
+  INFO(r.out << r.err);
+  REQUIRE(r.rc == 0);
+  const nlohmann::json d = nlohmann::json::parse(slurp(dir.file("out/diagnosis.json")));
+  CHECK(d["verdict"] == "no_significant_gap");
+  CHECK(d["effects_named"].empty());
+  CHECK(d["runs"].size() == 4); // two speeds, two seeds each
+  bool has_ef = false;
+  for (const auto& g : d["groups"]) {
+    for (const char* key : {"group", "gap", "u_val", "z", "significant"})
+      CHECK(g.contains(key));
+    CHECK(g["significant"] == false);
+    has_ef = has_ef || g["group"] == "ft4/P_5/Ef@50";
+  }
+  CHECK(has_ef);
+  CHECK(std::filesystem::exists(dir.file("out/report.md")));
+  CHECK(std::filesystem::exists(dir.file("out/ef_P_5_50.svg")));
+  // A rerun serves every prediction from the store.
+  const auto again = run_demcal({"diagnose", "--data", dir.file("d.json"), "--parameters",
+                                 "P_5=" + dir.file("p5.json"), "--fidelity", "micro", "--stroke",
+                                 "15", "--db", dir.file("s.sqlite"), "--out", dir.file("out2")});
+  REQUIRE(again.rc == 0);
+  CHECK(nlohmann::json::parse(slurp(dir.file("out2/diagnosis.json")))["groups"] == d["groups"]);
+}
+
+TEST_CASE("diagnose refuses data without held-out observations and foreign calibrations") {
+  demcal::testing::TempDir dir;
+  // Only what the calibration fits: E_T at 100 mm/s and the bulk density.
+  write(dir.file("only_cal.json"), R"({"format": "demcal-material", "schema_version": 1,
+    "name": "P_5", "source": "test",
+    "measurements": {"ft4_bfe": [{"tip_speed_mm_s": 100, "repeat": 1, "E_T_mJ": 500,
+                                  "source": "test"}],
+                     "bulk_density_kg_m3": {"value": 900, "source": "test"}}})");
+  const auto r = run_demcal({"diagnose", "--data", dir.file("only_cal.json"), "--fidelity", "micro",
+                             "--db", dir.file("s.sqlite")});
+  CHECK(r.rc == 2);
+  CHECK(r.err.find("no held-out data") != std::string::npos);
+  CHECK_FALSE(std::filesystem::exists(dir.file("s.sqlite")));
+  demcal::experiments::save_parameters(demcal::experiments::load_material("P_32").defaults,
+                                       dir.file("p32.json"));
+  const auto other = run_demcal({"diagnose", "--data", dir.file("only_cal.json"), "--parameters",
+                                 "P_32=" + dir.file("p32.json"), "--db", dir.file("s.sqlite")});
+  CHECK(other.rc == 2);
+  CHECK(other.err.find("P_32 is not a material being diagnosed") != std::string::npos);
+}
