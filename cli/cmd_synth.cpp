@@ -1,5 +1,6 @@
 // demcal synth --truth TRUTH.json --out DATASET.json|DIR [--fidelity F] [--seed N] [--threads N]
-//   [--source TEXT]: the truth generator (experiments/synth.hpp, docs/truth.md).
+//   [--source TEXT] [--update DATA_DIR]: the truth generator (experiments/synth.hpp,
+//   docs/truth.md).
 // demcal effects: the effect library's table (experiments/effects.hpp, docs/effects.md).
 // Parsing, wiring and printing only.
 #ifdef DEMCAL_HAVE_EXPERIMENTS
@@ -20,7 +21,8 @@ namespace demcal::cli {
 namespace {
 
 const char* kUsage = "synth --truth TRUTH.json --out DATASET.json|DIR [--fidelity "
-                     "micro|quick|standard|paper] [--seed N] [--threads N] [--source TEXT]";
+                     "micro|quick|standard|paper] [--seed N] [--threads N] [--source TEXT] "
+                     "[--update DATA_DIR]";
 
 } // namespace
 
@@ -29,6 +31,7 @@ int cmd_synth(Args& args) {
   const auto out = args.value("--out");
   const auto fidelity = args.value("--fidelity");
   const auto source = args.value("--source");
+  const auto update = args.value("--update");
   const long long seed = args.integer("--seed", -1, -1, (1LL << 53));
   const long long threads = args.integer("--threads", 1, 1, 256);
   args.finish();
@@ -58,6 +61,9 @@ int cmd_synth(Args& args) {
         std::fflush(stderr);
       });
   experiments::write_synth_dataset(d, *out);
+  if (update)
+    for (const std::string& f : experiments::update_data_directory(d, *update))
+      std::printf("updated %s\n", f.c_str());
   for (const std::string& line : d.log)
     std::printf("  %s\n", line.c_str());
   std::printf("dataset: %zu material and %zu mixing documents -> %s (%s wall)\n",

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <map>
 #include <numbers>
 #include <stdexcept>
 
@@ -12,6 +13,7 @@
 #include "demcal/experiments/ft4.hpp"
 #include "demcal/experiments/materials.hpp"
 #include "demcal/experiments/mixer.hpp"
+#include "demcal/experiments/mixing_setup.hpp"
 #include "demcal/util/error.hpp"
 #include "demcal/util/format.hpp"
 #include "demcal/util/json_input.hpp"
@@ -231,12 +233,6 @@ Truth load_truth(const std::string& file) {
 
 namespace {
 
-const TruthPowder& powder_of(const Truth& t, const std::string& material) {
-  for (const TruthPowder& p : t.powders)
-    if (p.material == material) return p;
-  throw InvariantError("synth: powder " + material + " not in the truth");
-}
-
 nlohmann::ordered_json material_document(const MaterialFile& mf, const MaterialMeasurements& m,
                                          const std::string& source) {
   nlohmann::ordered_json doc;
@@ -245,8 +241,9 @@ nlohmann::ordered_json material_document(const MaterialFile& mf, const MaterialM
   doc["name"] = mf.name;
   if (mf.json.contains("description")) doc["description"] = mf.json["description"];
   doc["source"] = source;
-  if (mf.json.contains("facts"))
-    doc["facts"] = nlohmann::ordered_json::parse(mf.json["facts"].dump());
+  // The file's own key order (hand-written files read best as their authors wrote them).
+  const nlohmann::ordered_json original = load_ordered_json(mf.file);
+  if (original.contains("facts")) doc["facts"] = original["facts"];
   doc["measurements"] = measurements_to_json(m);
   return doc;
 }
@@ -353,34 +350,18 @@ SynthDataset synthesize(const Truth& truth, const SynthOptions& options,
     const MixingExperiment& x = tm.described;
     const std::string what = "mixer " + x.name;
     report(what);
-    // Powder A is the one the lateral fill puts at low x (mixer.hpp).
-    std::size_t ia = 0;
-    if (x.powders[1].side == "low_x" || (x.powders[0].side == "high_x")) ia = 1;
-    const MixingPowder& da = x.powders[ia];
-    const MixingPowder& db = x.powders[1 - ia];
-    MixerPowder pa, pb;
-    for (auto [dp, mp] : {std::pair{&da, &pa}, std::pair{&db, &pb}}) {
-      const MaterialFile mf = load_material(dp->material);
-      mp->name = dp->material;
-      mp->parameters = powder_of(truth, dp->material).parameters;
-      mp->mass = dp->mass_g * 1e-3;
-      const auto colour = material_colour(mf);
-      if (!colour)
-        throw InputError(truth.file + ": /mixing: material " + dp->material +
-                         " has no facts.colour_cielab (the colorimeter model needs it)");
-      mp->colour = colour->first;
-      mp->colour_source = colour->second;
+    std::map<std::string, Ft4Parameters> sets;
+    for (const TruthPowder& p : truth.powders)
+      sets[p.material] = p.parameters;
+    MixingRun run;
+    try {
+      run = mixing_run(x, sets, fidelity, tm.stops);
+    } catch (const InputError& e) {
+      throw InputError(truth.file + ": /mixing: " + e.what());
     }
-    MixerOptions o;
-    o.preset = fidelity;
-    o.rpm = x.shaft_speed_rpm.value;
-    for (double t : tm.stops)
-      if (t > 0.0) o.stops.push_back(t);
-    const double half = 0.5 * o.geometry.vessel_length;
-    for (const SamplingPoint& sp : x.sampling_points)
-      o.sampling_points.push_back(sp.position_mm[0] * 1e-3 - half);
-    if (!x.sampling_points.empty()) o.sampling_y = x.sampling_points.front().position_mm[1] * 1e-3;
-    if (x.sampling_depth_mm) o.scoop.depth = x.sampling_depth_mm->value * 1e-3;
+    MixerOptions& o = run.options;
+    const MixerPowder& pa = run.a;
+    const MixerPowder& pb = run.b;
     o.effects = truth.effects;
     o.seed = synth_simulation_seed(seed, k++);
     o.threads = options.threads;
@@ -419,7 +400,7 @@ SynthDataset synthesize(const Truth& truth, const SynthOptions& options,
       }
       stops.push_back(std::move(ms));
     }
-    nlohmann::ordered_json doc = nlohmann::ordered_json::parse(x.json.dump());
+    nlohmann::ordered_json doc = load_ordered_json(x.file);
     doc["source"] = source;
     doc["fill_level_percent"] = {
         {"value", round_to(r.fill_level_percent + truth.noise.fill_level_sd_percent * noise(), 1)},
@@ -458,6 +439,38 @@ void write_synth_dataset(const SynthDataset& d, const std::string& out) {
   for (const auto* doc : docs)
     write_file_atomically((fs::path(out) / ((*doc)["name"].get<std::string>() + ".json")).string(),
                           doc->dump(2) + "\n");
+}
+
+std::vector<std::string> update_data_directory(const SynthDataset& d, const std::string& data_dir) {
+  std::vector<std::pair<std::string, std::string>> writes; // path, text
+  for (const auto& m : d.materials) {
+    const fs::path file =
+        fs::path(data_dir) / "materials" / (m["name"].get<std::string>() + ".json");
+    if (!fs::is_regular_file(file))
+      throw InputError(file.string() + ": no material file to update (synth --update replaces the "
+                                       "measurements of existing material files)");
+    nlohmann::ordered_json doc = load_ordered_json(file.string());
+    doc["measurements"] = m["measurements"];
+    writes.emplace_back(file.string(), doc.dump(2) + "\n");
+  }
+  for (const auto& m : d.mixing) {
+    const fs::path file = fs::path(data_dir) / "mixing" / (m["name"].get<std::string>() + ".json");
+    writes.emplace_back(file.string(), m.dump(2) + "\n");
+  }
+  // Every file is validated as it will be read before any is written.
+  for (const auto& [path, text] : writes) {
+    const nlohmann::json doc = nlohmann::json::parse(text);
+    if (dataset_kind(doc, path) == DatasetKind::mixing)
+      parse_mixing_experiment(doc, path);
+    else
+      parse_material_data(doc, path);
+  }
+  std::vector<std::string> written;
+  for (const auto& [path, text] : writes) {
+    write_file_atomically(path, text);
+    written.push_back(path);
+  }
+  return written;
 }
 
 } // namespace demcal::experiments

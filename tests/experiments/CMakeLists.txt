@@ -39,3 +39,19 @@ if(TARGET demcal)
   target_compile_definitions(test_experiments_synth PRIVATE DEMCAL_EXE="$<TARGET_FILE:demcal>")
   add_dependencies(test_experiments_synth demcal)
 endif()
+# The simulator kinds of experiments/ (docs/calibration.md, "The mixer simulator"; effects in the
+# ft4 and mixer simulators): one executable, its reading and validation cases labelled unit and
+# its micro runs integration (one discovery per Catch tag).
+add_executable(test_experiments_simulators test_mixer_simulator.cpp test_simulator_effects.cpp
+  $<TARGET_OBJECTS:demcal_catch_main>)
+target_link_libraries(test_experiments_simulators PRIVATE Catch2::Catch2 demcal_warnings
+  demcal_experiments)
+target_include_directories(test_experiments_simulators PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+target_compile_definitions(test_experiments_simulators PRIVATE
+  DEMCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}" DEMCAL_BINARY_DIR="${CMAKE_BINARY_DIR}")
+catch_discover_tests(test_experiments_simulators TEST_SPEC "[unit]"
+  TEST_PREFIX "test_experiments_simulators_unit:" PROPERTIES LABELS unit
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR})
+catch_discover_tests(test_experiments_simulators TEST_SPEC "[integration]"
+  TEST_PREFIX "test_experiments_simulators:" PROPERTIES LABELS integration
+  WORKING_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -105,4 +105,11 @@ SynthDataset synthesize(const Truth& truth, const SynthOptions& options,
 /// document. Every file is written atomically.
 void write_synth_dataset(const SynthDataset& dataset, const std::string& out);
 
+/// Updates the files of a data directory (the layout of experiments/data: materials/NAME.json
+/// and mixing/NAME.json) with the dataset: each material file's "measurements" are replaced
+/// (its identity, DEM parameters and ranges kept), each mixing file is replaced. InputError
+/// naming the file when a material of the dataset has no file there. Returns the files written.
+std::vector<std::string> update_data_directory(const SynthDataset& dataset,
+                                               const std::string& data_dir);
+
 } // namespace demcal::experiments
