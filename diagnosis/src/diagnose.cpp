@@ -369,7 +369,13 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     } else {
       fs::create_directories(fs::path(o.out) / "parameters");
       for (const experiments::MixingExperiment* x : m.mixing) {
-        nlohmann::json j = {{"kind", "mixer"}, {"experiment", x->file}, {"fidelity", o.fidelity}};
+        // The experiment as the dataset describes it (a bundle's document has no file of its
+        // own), written beside the outputs for the simulator to read.
+        fs::create_directories(fs::path(o.out) / "experiments");
+        const std::string described =
+            (fs::path(o.out) / "experiments" / (x->name + ".json")).string();
+        experiments::write_file_atomically(described, x->json.dump(2) + "\n");
+        nlohmann::json j = {{"kind", "mixer"}, {"experiment", described}, {"fidelity", o.fidelity}};
         std::vector<double> stops;
         for (const experiments::MixingStop& s : x->stops)
           stops.push_back(s.time_s);

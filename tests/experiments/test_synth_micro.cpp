@@ -125,3 +125,18 @@ TEST_CASE("synth refuses bad truth files with exit status 2 and writes nothing")
           "not among the truth's powders");
   refused(head + R"("powders": {"P_5": {"parameters": {"e": 1.5}}}})", "/powders/P_5/parameters/e");
 }
+
+TEST_CASE("The bundled truth files of the twins are valid truths") {
+  int n = 0;
+  for (const auto& e :
+       std::filesystem::directory_iterator(std::string(DEMCAL_SOURCE_DIR) + "/experiments/truth"))
+    if (e.path().extension() == ".json") {
+      INFO(e.path().string());
+      const Truth t = load_truth(e.path().string());
+      CHECK(t.fidelity == "quick");
+      CHECK(t.tip_speeds_mm_s == std::vector<double>{100.0, 70.0, 40.0, 10.0});
+      CHECK(t.repeats == 8);
+      ++n;
+    }
+  CHECK(n == 3);
+}

@@ -1,0 +1,32 @@
+#!/usr/bin/env bash
+# Regenerates the synthetic twins bundled in experiments/data from the truth files here
+# (docs/truth.md, "Twins"): each truth's dataset goes to out/twins/NAME.json and replaces the
+# measurements of the bundled material files and the bundled mixing files it names.
+#   bash experiments/truth/regenerate.sh [BUILD_DIR] [TRUTH ...]
+# Default: every truth file here, build/. Deterministic: the same binary and truth give the same
+# files bit for bit. Cost at the quick preset: about 30 core-minutes per powder (the 10 mm/s test
+# is 80 s of simulated time) and 10 per mixing experiment; the truths run in parallel, one core
+# each.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+build=${1:-build}
+shift || true
+truths=("$@")
+if [ ${#truths[@]} -eq 0 ]; then truths=(experiments/truth/*.json); fi
+mkdir -p out/twins
+pids=()
+for t in "${truths[@]}"; do
+  name=$(basename "$t" .json)
+  (
+    start=$(date +%s)
+    "$build/bin/demcal" synth --truth "$t" --out "out/twins/$name.json" --threads 1 \
+      --source "synthetic twin, not a measurement: demcal synth --truth $t --update experiments/data (quick preset; experiments/truth/regenerate.sh, docs/truth.md)" \
+      --update experiments/data > "out/twins/$name.log" 2>&1
+    echo "$name: $(( $(date +%s) - start )) s wall" >> "out/twins/$name.log"
+  ) &
+  pids+=($!)
+done
+status=0
+for p in "${pids[@]}"; do wait "$p" || status=1; done
+tail -n 3 out/twins/*.log
+exit $status
