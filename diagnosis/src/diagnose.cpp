@@ -329,39 +329,98 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   cs.config = {{"diagnose", o.data}, {"fidelity", o.fidelity}};
   const db::CampaignId diag = store.open_campaign(cs);
   std::map<std::string, std::vector<double>> predicted; // observation id -> replica values
-  for (const Ft4Condition& c : m.ft4) {
+  // One FT4 condition with a parameter set at the given seeds; each done run's E_T, bulk density
+  // (at 100 mm/s) and E_f segments go to `sink` by observation id.
+  auto predict_ft4 = [&](const Ft4Condition& c, const Ft4Parameters& set,
+                         const std::vector<std::int64_t>& seeds, const std::string& role,
+                         std::map<std::string, std::vector<double>>& sink) {
     experiments::Ft4Options fo;
     fo.preset = o.fidelity;
     fo.tip_speed = c.tip_speed * 1e-3;
     fo.stroke = o.stroke_mm * 1e-3;
     fo.threads = 1;
-    const experiments::Ft4Simulator sim(fo, cal[c.material].parameters);
+    const experiments::Ft4Simulator sim(fo, set);
     std::vector<calibration::BatchRun> batch;
-    for (int k = 0; k < o.replicas; ++k)
-      batch.push_back({{}, k + 1, "prediction"});
-    say("predicting FT4 " + c.material + " at " + speed_text(c.tip_speed) + " mm/s (" +
-        std::to_string(o.replicas) + " seeds)");
+    for (std::int64_t seed : seeds)
+      batch.push_back({{}, seed, role});
     for (const calibration::BatchOutcome& b :
          calibration::evaluate_batch(sim, store, diag, batch, o.jobs)) {
       runs.push_back(b.id);
       if (b.status != db::RunStatus::done) continue;
-      predicted[ft4_energy_id(c.material, c.tip_speed)].push_back(b.scalars.at("E_T"));
+      sink[ft4_energy_id(c.material, c.tip_speed)].push_back(b.scalars.at("E_T"));
       if (c.tip_speed == 100.0)
-        predicted[bulk_density_id(c.material)].push_back(b.scalars.at("bulk_density"));
+        sink[bulk_density_id(c.material)].push_back(b.scalars.at("bulk_density"));
       if (auto it = b.curves.find("E_c"); it != b.curves.end())
         for (const Observation& ob : m.obs) {
           const ObservationId id = parse_id(ob.id);
           if (id.kind != Observable::ft4_segment || id.subject != c.material ||
               id.tip_speed != c.tip_speed)
             continue;
-          predicted[ob.id].push_back(
+          sink[ob.id].push_back(
               interpolate(it->second, id.depth_to_mm) -
               (id.depth_from_mm > 0.0 ? interpolate(it->second, id.depth_from_mm) : 0.0));
         }
     }
+  };
+  std::vector<std::int64_t> seeds;
+  for (int k = 0; k < o.replicas; ++k)
+    seeds.push_back(k + 1);
+  for (const Ft4Condition& c : m.ft4) {
+    say("predicting FT4 " + c.material + " at " + speed_text(c.tip_speed) + " mm/s (" +
+        std::to_string(o.replicas) + " seeds)");
+    predict_ft4(c, cal[c.material].parameters, seeds, "prediction", predicted);
+  }
+  // u_input: parameter sets of the calibration's in-tolerance set (its surrogates within its
+  // tolerance of the targets), each simulated at seed 1 for every FT4 condition of its material.
+  std::map<std::string, std::vector<double>> spread;
+  std::vector<std::string> notes;
+  std::set<std::string> input_done;
+  for (const auto& [name, c] : cal) {
+    if (!c.campaign || o.input_samples < 2) continue;
+    const calibration::CampaignComparison cmp = calibration::compare_campaign(store, *c.campaign);
+    const auto camp = store.campaign(*c.campaign);
+    const auto rebuilt = calibration::rebuild_simulator(*camp, registry);
+    const auto* ft4 = dynamic_cast<const experiments::Ft4Simulator*>(rebuilt.get());
+    if (!ft4) continue;
+    const auto k = static_cast<Eigen::Index>(cmp.space.names().size());
+    const Eigen::VectorXd lo = cmp.space.decode(Eigen::VectorXd::Constant(k, -1.0));
+    const Eigen::VectorXd hi = cmp.space.decode(Eigen::VectorXd::Constant(k, 1.0));
+    // The RMS of the targets' relative errors predicted by the surrogates.
+    auto misfit = [&](const Eigen::VectorXd& v) {
+      double sum = 0.0;
+      for (const calibration::ResponseComparison& rc : cmp.responses) {
+        const auto t = std::find_if(cmp.targets.begin(), cmp.targets.end(),
+                                    [&](const auto& x) { return x.response == rc.response; });
+        if (t == cmp.targets.end() || !rc.surface) continue;
+        const double rel = (rc.surface->predict_natural(v) - t->measured) / t->measured;
+        sum += rel * rel;
+      }
+      return std::sqrt(sum / static_cast<double>(cmp.responses.size()));
+    };
+    const InToleranceSample sample = in_tolerance_sample(
+        misfit, lo, hi, cmp.tolerance, static_cast<std::size_t>(o.input_samples), 1, 200000);
+    if (sample.points.size() < 2) {
+      notes.push_back("u_input of " + name + ": only " + std::to_string(sample.points.size()) +
+                      " in-tolerance parameter sets in " + std::to_string(sample.tries) +
+                      " draws; not estimated");
+      continue;
+    }
+    say("u_input of " + name + ": " + std::to_string(sample.points.size()) +
+        " in-tolerance parameter sets (acceptance " + fmt_g(100.0 * sample.acceptance_rate, 3) +
+        " %)");
+    for (const Eigen::VectorXd& v : sample.points) {
+      calibration::Parameters p;
+      const std::vector<std::string> names = cmp.space.physical_names();
+      const std::vector<double> values = cmp.space.physical(v);
+      for (std::size_t i = 0; i < names.size(); ++i)
+        p[names[i]] = values[i];
+      const Ft4Parameters set = ft4->parameters_for(p);
+      for (const Ft4Condition& cond : m.ft4)
+        if (cond.material == name) predict_ft4(cond, set, {1}, "input_sample", spread);
+    }
+    input_done.insert(name);
   }
   // Mixing: the "mixer" simulator kind with both calibrated sets, when the registry has it.
-  std::vector<std::string> notes;
   if (!m.mixing.empty()) {
     const calibration::SimulatorKind* kind = registry.find("mixer");
     if (!kind) {
@@ -427,13 +486,18 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     x.predicted = mean(it->second);
     x.u_seed = it->second.size() >= 2 ? measurement_u(it->second) : 0.0;
     x.u_num = u_num * std::abs(x.predicted);
+    if (auto sp = spread.find(ob.id); sp != spread.end() && sp->second.size() >= 2)
+      x.u_input = replica_sd(sp->second);
     all.push_back(x);
   }
-  if (o.input_samples == 0 || std::none_of(cal.begin(), cal.end(), [](const auto& kv) {
-        return kv.second.campaign.has_value();
-      }))
-    notes.push_back("u_input not estimated (no calibration campaign to sample the in-tolerance "
-                    "set from, or --input-samples 0): u_val may be too small");
+  for (const auto& [name, c] : cal)
+    if (!input_done.count(name))
+      notes.push_back("u_input of " + name +
+                      " not estimated (no calibration campaign to sample the in-tolerance set "
+                      "from, fewer than 2 --input-samples, or too few sets found): u_val may be "
+                      "too small");
+  if (!m.mixing.empty())
+    notes.push_back("u_input of the mixing observations is not estimated (FT4 conditions only)");
   const HoldoutSplit final_split = split_observations(all, spec);
   std::vector<Observation> held, fitted;
   for (std::size_t i : final_split.holdout)

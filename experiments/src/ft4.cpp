@@ -102,14 +102,7 @@ void validate(const Ft4Options& o, const Ft4Parameters& params) {
   auto bad = [](const std::string& what) { throw InputError("FT4 options: " + what); };
   ft4_preset(o.preset);
   validate(o.effects, "FT4 options");
-  if (!(o.radius_scale >= 0.5 && o.radius_scale <= 1.5))
-    bad("radius scale " + fmt_g(o.radius_scale, 6) + " is outside [0.5, 1.5]");
-  if (!(o.radius_spread >= 0.0 && o.radius_spread <= 0.45))
-    bad("radius spread " + fmt_g(o.radius_spread, 6) + " is outside [0, 0.45]");
-  if (!(o.steel_adhesion.surface_energy_ratio >= 0.0 &&
-        o.steel_adhesion.surface_energy_ratio <= 10.0 && o.steel_adhesion.pull_off_ratio >= 0.0 &&
-        o.steel_adhesion.pull_off_ratio <= 10.0))
-    bad("steel adhesion ratios must be in [0, 10]");
+  validate_knobs("FT4 options", o.radius_scale, o.radius_spread, o.steel_adhesion);
   const Ft4Preset pre = effective_preset(o);
   validate(params, "FT4 parameters");
   validate(o.blade);

@@ -296,14 +296,7 @@ void validate(const MixerOptions& o, const MixerPowder& a, const MixerPowder& b)
   auto bad = [](const std::string& what) { throw InputError("mixer options: " + what); };
   mixer_preset(o.preset);
   validate(o.effects, "mixer options");
-  if (!(o.radius_scale >= 0.5 && o.radius_scale <= 1.5))
-    bad("radius scale " + fmt_g(o.radius_scale, 6) + " is outside [0.5, 1.5]");
-  if (!(o.radius_spread >= 0.0 && o.radius_spread <= 0.45))
-    bad("radius spread " + fmt_g(o.radius_spread, 6) + " is outside [0, 0.45]");
-  if (!(o.steel_adhesion.surface_energy_ratio >= 0.0 &&
-        o.steel_adhesion.surface_energy_ratio <= 10.0 && o.steel_adhesion.pull_off_ratio >= 0.0 &&
-        o.steel_adhesion.pull_off_ratio <= 10.0))
-    bad("steel adhesion ratios must be in [0, 10]");
+  validate_knobs("mixer options", o.radius_scale, o.radius_spread, o.steel_adhesion);
   if (!(o.cross_cohesion_factor >= 0.0 && o.cross_cohesion_factor <= 10.0) ||
       !(o.cross_friction_factor > 0.0 && o.cross_friction_factor <= 10.0))
     bad("cross-contact factors must be in [0, 10] (cohesion) and (0, 10] (friction)");

@@ -9,22 +9,15 @@
 
 #include "demcal/experiments/materials.hpp"
 #include "demcal_process.hpp"
+#include "experiment_support.hpp"
 #include "temp_dir.hpp"
 
 using demcal::testing::run_demcal;
 
 namespace {
 
-std::string slurp(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
-void write(const std::string& path, const std::string& text) {
-  std::ofstream(path, std::ios::binary) << text;
-}
+using demcal::testing::slurp;
+using demcal::testing::write_text;
 
 const char* kNullTruth = R"({
   "format": "demcal-truth", "schema_version": 1, "name": "null_micro", "fidelity": "micro",
@@ -36,7 +29,7 @@ const char* kNullTruth = R"({
 
 TEST_CASE("diagnose finds no significant gap on synthetic data from the calibrated model itself") {
   demcal::testing::TempDir dir;
-  write(dir.file("truth.json"), kNullTruth);
+  write_text(dir.file("truth.json"), kNullTruth);
   const auto s =
       run_demcal({"synth", "--truth", dir.file("truth.json"), "--out", dir.file("d.json")});
   REQUIRE(s.rc == 0);
@@ -73,7 +66,7 @@ TEST_CASE("diagnose finds no significant gap on synthetic data from the calibrat
 TEST_CASE("diagnose refuses data without held-out observations and foreign calibrations") {
   demcal::testing::TempDir dir;
   // Only what the calibration fits: E_T at 100 mm/s and the bulk density.
-  write(dir.file("only_cal.json"), R"({"format": "demcal-material", "schema_version": 1,
+  write_text(dir.file("only_cal.json"), R"({"format": "demcal-material", "schema_version": 1,
     "name": "P_5", "source": "test",
     "measurements": {"ft4_bfe": [{"tip_speed_mm_s": 100, "repeat": 1, "E_T_mJ": 500,
                                   "source": "test"}],

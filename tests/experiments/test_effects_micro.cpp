@@ -8,6 +8,7 @@
 
 #include "demcal/experiments/effects.hpp"
 #include "demcal/experiments/materials.hpp"
+#include "experiment_support.hpp"
 
 using namespace demcal;
 using namespace demcal::experiments;
@@ -38,15 +39,7 @@ const Ft4Result& ft4(double tip_speed, const EffectSet& effects, const std::stri
 }
 
 MixerPowder powder(const std::string& name) {
-  MixerPowder p;
-  const MaterialFile m = load_material(name);
-  p.name = name;
-  p.parameters = m.defaults;
-  const auto c = material_colour(m);
-  REQUIRE(c.has_value());
-  p.colour = c->first;
-  p.colour_source = c->second;
-  return p;
+  return demcal::testing::mixer_powder(name);
 }
 
 const MixerResult& mixer(const EffectSet& effects, const std::string& key) {

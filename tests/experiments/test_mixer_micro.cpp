@@ -12,6 +12,7 @@
 #include "demcal/experiments/materials.hpp"
 #include "demcal/experiments/mixer.hpp"
 #include "demcal_process.hpp"
+#include "experiment_support.hpp"
 
 using namespace demcal;
 using namespace demcal::experiments;
@@ -27,15 +28,7 @@ MixerOptions micro() {
 }
 
 MixerPowder powder(const std::string& name) {
-  MixerPowder p;
-  const MaterialFile m = load_material(name);
-  p.name = name;
-  p.parameters = m.defaults;
-  const auto c = material_colour(m);
-  REQUIRE(c.has_value());
-  p.colour = c->first;
-  p.colour_source = c->second;
-  return p;
+  return demcal::testing::mixer_powder(name);
 }
 
 std::string slurp(const std::string& path) {

@@ -14,6 +14,7 @@
 #include "demcal/experiments/mixing_setup.hpp"
 #include "demcal/util/error.hpp"
 #include "demcal/util/json_input.hpp"
+#include "experiment_support.hpp"
 #include "temp_dir.hpp"
 
 using namespace demcal;
@@ -33,22 +34,13 @@ const MixerSimulator& as_mixer(const std::unique_ptr<calibration::Simulator>& s)
   return dynamic_cast<const MixerSimulator&>(*s);
 }
 
+/// The InputError message of validate(parameters), or "" when it passes.
 std::string refusal(const calibration::Simulator& s, const calibration::Parameters& p) {
-  try {
-    s.validate(p);
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
+  return demcal::testing::input_error_of([&] { s.validate(p); });
 }
 
 std::string construction_refusal(const std::string& text) {
-  try {
-    mixer(text);
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
+  return demcal::testing::input_error_of([&] { mixer(text); });
 }
 
 } // namespace

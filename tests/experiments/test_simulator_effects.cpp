@@ -10,6 +10,7 @@
 #include "demcal/experiments/ft4_simulator.hpp"
 #include "demcal/util/error.hpp"
 #include "demcal/util/json_input.hpp"
+#include "experiment_support.hpp"
 
 using namespace demcal;
 using namespace demcal::experiments;
@@ -45,21 +46,11 @@ const Ft4Simulator& as_ft4(const std::unique_ptr<calibration::Simulator>& s) {
 
 /// The InputError message of validate(parameters), or "" when it passes.
 std::string refusal(const calibration::Simulator& s, const calibration::Parameters& p) {
-  try {
-    s.validate(p);
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
+  return demcal::testing::input_error_of([&] { s.validate(p); });
 }
 
 std::string construction_refusal(const std::string& text) {
-  try {
-    ft4(text);
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  return "";
+  return demcal::testing::input_error_of([&] { ft4(text); });
 }
 
 } // namespace

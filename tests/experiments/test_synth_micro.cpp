@@ -13,6 +13,7 @@
 #include "demcal/experiments/materials.hpp"
 #include "demcal/experiments/synth.hpp"
 #include "demcal_process.hpp"
+#include "experiment_support.hpp"
 #include "temp_dir.hpp"
 
 using namespace demcal;
@@ -20,6 +21,9 @@ using namespace demcal::experiments;
 using demcal::testing::run_demcal;
 
 namespace {
+
+using demcal::testing::slurp;
+using demcal::testing::write_text;
 
 const char* kTruth = R"({
   "format": "demcal-truth", "schema_version": 1, "name": "micro_rate", "fidelity": "micro",
@@ -30,23 +34,12 @@ const char* kTruth = R"({
   "mixing": [{"experiment": "dry_P_5_W_6", "stops_s": [0, 0.5]}]
 })";
 
-std::string slurp(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
-void write(const std::string& path, const std::string& text) {
-  std::ofstream(path, std::ios::binary) << text;
-}
-
 } // namespace
 
 TEST_CASE("synth writes a deterministic dataset of the real format without a trace of the truth") {
   demcal::testing::TempDir dir;
   const std::string truth = dir.file("truth.json");
-  write(truth, kTruth);
+  write_text(truth, kTruth);
   const std::string bundle = dir.file("data.json");
   const auto a = run_demcal({"synth", "--truth", truth, "--out", bundle});
   INFO(a.out << a.err);
@@ -106,7 +99,7 @@ TEST_CASE("synth refuses bad truth files with exit status 2 and writes nothing")
   const std::string out = dir.file("out.json");
   auto refused = [&](const std::string& text, const std::string& expect) {
     const std::string truth = dir.file("bad.json");
-    write(truth, text);
+    write_text(truth, text);
     const auto r = run_demcal({"synth", "--truth", truth, "--out", out});
     INFO(r.err);
     CHECK(r.rc == 2);

@@ -177,6 +177,18 @@ void apply_effects(const EffectSet& set, MixerOptions& options, Ft4Parameters& a
   }
 }
 
+void validate_knobs(const std::string& where, double radius_scale, double radius_spread,
+                    const WallAdhesion& a) {
+  auto bad = [&](const std::string& what) { throw InputError(where + ": " + what); };
+  if (!(radius_scale >= 0.5 && radius_scale <= 1.5))
+    bad("radius scale " + fmt_g(radius_scale, 6) + " is outside [0.5, 1.5]");
+  if (!(radius_spread >= 0.0 && radius_spread <= 0.45))
+    bad("radius spread " + fmt_g(radius_spread, 6) + " is outside [0, 0.45]");
+  if (!(a.surface_energy_ratio >= 0.0 && a.surface_energy_ratio <= 10.0 &&
+        a.pull_off_ratio >= 0.0 && a.pull_off_ratio <= 10.0))
+    bad("steel adhesion ratios must be in [0, 10]");
+}
+
 std::string effect_table_markdown() {
   std::ostringstream out;
   out << "| effect | role | FT4 | mixer | measurement only | parameters (default, range) |\n"

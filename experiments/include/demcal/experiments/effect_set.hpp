@@ -33,4 +33,9 @@ struct WallAdhesion {
   bool operator==(const WallAdhesion&) const = default;
 };
 
+/// The knobs the effects set on a run (radius scale in [0.5, 1.5], radius spread in [0, 0.45],
+/// steel adhesion ratios in [0, 10]); InputError prefixed with `where` otherwise.
+void validate_knobs(const std::string& where, double radius_scale, double radius_spread,
+                    const WallAdhesion& steel_adhesion);
+
 } // namespace demcal::experiments
