@@ -484,7 +484,10 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     }
     Observation x = ob;
     x.predicted = mean(it->second);
-    x.u_seed = it->second.size() >= 2 ? measurement_u(it->second) : 0.0;
+    // D is one realisation of the process (one bed, one fill): its own seed-to-seed scatter adds
+    // to that of the mean of R replicas, u_seed = s sqrt(1 + 1 / R).
+    const auto reps = static_cast<double>(it->second.size());
+    x.u_seed = it->second.size() >= 2 ? replica_sd(it->second) * std::sqrt(1.0 + 1.0 / reps) : 0.0;
     x.u_num = u_num * std::abs(x.predicted);
     if (auto sp = spread.find(ob.id); sp != spread.end() && sp->second.size() >= 2)
       x.u_input = replica_sd(sp->second);
