@@ -269,6 +269,14 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   const HoldoutSplit split = split_observations(m.obs, spec);
   db::Store store(o.db);
   std::vector<db::RunId> runs;
+  // Where every number used comes from (docs/datasets.md), for the terminal and the report.
+  std::vector<std::string> provenance;
+  for (const std::string& name : materials)
+    for (const std::string& line : experiments::provenance_lines(d.material(name)))
+      provenance.push_back(line);
+  for (const experiments::MixingExperiment* x : m.mixing)
+    for (const std::string& line : experiments::provenance_lines(*x))
+      provenance.push_back(line);
 
   // 1. The calibrated parameter sets.
   std::map<std::string, Calibrated> cal;
@@ -551,6 +559,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       {"replicas", o.replicas},
       {"u_num_relative", u_num},
       {"notes", notes},
+      {"provenance", provenance},
       {"wall_time_s", r.wall_time}};
 
   std::ostringstream md;
@@ -559,7 +568,10 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
      << gap.dof << " held-out observations, p = " << fmt_g(gap.p_global, 3) << ", alpha "
      << fmt_g(gap.alpha, 2) << "). Fidelity " << o.fidelity << ", " << o.replicas
      << " seeds per prediction, u_num " << fmt_g(100.0 * u_num, 3) << " % of the prediction, "
-     << "wall time " << fmt_g(r.wall_time, 4) << " s.\n\n## Calibrations\n\n";
+     << "wall time " << fmt_g(r.wall_time, 4) << " s.\n\n## Data\n\n";
+  for (const std::string& line : provenance)
+    md << "- " << line << "\n";
+  md << "\n## Calibrations\n\n";
   for (const auto& [name, c] : cal)
     md << "- " << name << ": " << c.source << "\n";
   md << "\n## Held-out groups\n\n| group | n | gap | u_val | z | p (Holm) | significant |\n"
@@ -633,6 +645,11 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
                                      r.diagnosis.dump(2) + "\n");
   experiments::write_file_atomically((fs::path(o.out) / "report.md").string(), r.report);
 
+  r.summary.push_back("data (" + o.data + "):");
+  for (const std::string& line : provenance)
+    r.summary.push_back("  " + line);
+  for (const auto& [name, c] : cal)
+    r.summary.push_back("calibration of " + name + ": " + c.source);
   r.summary.push_back("verdict: " + gap.verdict + " (chi2 " + fmt_g(gap.chi2, 4) + " on " +
                       std::to_string(gap.dof) +
                       " held-out observations, p = " + fmt_g(gap.p_global, 3) + ")");
