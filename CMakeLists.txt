@@ -12,6 +12,18 @@ endif()
 option(DEMCAL_WERROR "Treat warnings as errors" ON)
 option(DEMCAL_BUILD_TESTS "Build the Catch2 test suites" ON)
 option(DEMCAL_NATIVE "Tune for the build machine (-march=native)" OFF)
+# libFuzzer targets of the input readers (tests/fuzz/, built and run by tests/fuzz/run.sh): clang
+# only, and every library is then compiled with libFuzzer's coverage, ASan and UBSan.
+option(DEMCAL_FUZZ "Build the libFuzzer targets in tests/fuzz (clang)" OFF)
+if(DEMCAL_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "DEMCAL_FUZZ needs clang for libFuzzer, e.g. "
+      "-DCMAKE_CXX_COMPILER=clang++-14 (tests/fuzz/run.sh sets it)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+    -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)

@@ -58,7 +58,7 @@ int cmd_calibrate(Args& args) {
   experiments::ft4_preset(s.fidelity);
 
   // Under MPI every rank gets here and reads the same inputs; only rank 0 goes past serve().
-  Execution exec(exec_args);
+  Execution exec(exec_args, "demcal calibrate");
   // 1. The target and where it comes from.
   const experiments::MaterialFile m = experiments::load_material(*material);
   const experiments::Ft4Measurements meas = experiments::calibration_targets(m, data);

@@ -47,7 +47,7 @@ int cmd_campaigns_run(Args& args) {
   if (!config) throw InputError(std::string("campaigns run needs --config; usage: ") + kUsage);
 
   // Under MPI every rank gets here; only rank 0 goes past serve() and prints.
-  Execution exec(exec_args);
+  Execution exec(exec_args, "demcal campaigns run");
   // The simulator kinds this program knows: calibration's own table; experiments/ adds its table
   // of DEM lab tests here when it is built (docs/calibration.md, "How to add a simulator").
   const calibration::SimulatorRegistry registry = simulator_registry();

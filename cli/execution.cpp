@@ -1,7 +1,17 @@
 #include "execution.hpp"
 
+#include <pthread.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iterator>
+#include <thread>
 #include <utility>
 
+#include "demcal/db/store.hpp"
 #include "demcal/util/error.hpp"
 #ifdef DEMCAL_HAVE_CLUSTER
 #include "demcal/cluster/mpi_executor.hpp"
@@ -21,6 +31,100 @@ struct Execution::Mpi {
 #else
 struct Execution::Mpi {};
 #endif
+
+namespace {
+
+/// `arg` as a POSIX shell reads it back: as it is when it has no special character, else quoted.
+std::string shell_word(const std::string& arg) {
+  const char* plain = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789-_./=:,+@%";
+  if (!arg.empty() && arg.find_first_not_of(plain) == std::string::npos) return arg;
+  std::string q = "'";
+  for (char ch : arg)
+    q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+  return q + "'";
+}
+
+/// This process's command line, as typed again it resumes the campaign. Read from the kernel, so
+/// that it is the one the user gave, argv[0] included.
+std::string command_line() {
+  std::ifstream f("/proc/self/cmdline", std::ios::binary);
+  const std::string all((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  std::string line, arg;
+  for (char ch : all) {
+    if (ch != '\0') {
+      arg += ch;
+      continue;
+    }
+    if (!line.empty()) line += ' ';
+    line += shell_word(arg);
+    arg.clear();
+  }
+  return line;
+}
+
+const char* signal_name(int sig) {
+  switch (sig) {
+  case SIGINT:
+    return "SIGINT (Ctrl-C)";
+  case SIGTERM:
+    return "SIGTERM";
+  case SIGHUP:
+    return "SIGHUP";
+  }
+  return "a signal";
+}
+
+sigset_t stop_signals() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGHUP);
+  return set;
+}
+
+/// The signals are blocked in every thread and received by one thread of their own (sigwait),
+/// which may then use the store like any thread: a signal handler could not (SQLite, malloc and
+/// stdio are not async-signal-safe).
+void block_stop_signals() {
+  const sigset_t set = stop_signals();
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+}
+
+void watch_stop_signals(std::string who, bool report) {
+  std::thread([who = std::move(who), report] {
+    const sigset_t set = stop_signals();
+    int sig = 0;
+    while (sigwait(&set, &sig) != 0) {
+    }
+    const std::string name = signal_name(sig);
+    const auto marked = db::interrupt_claimed_runs("interrupted by " + name +
+                                                   "; re-run when the campaign is resumed");
+    if (report) {
+      std::size_t n = 0;
+      std::string where;
+      for (const auto& [path, count] : marked) {
+        n += count;
+        where += where.empty() ? " in store " : ", ";
+        where += path;
+      }
+      const std::string runs = n == 0 ? std::string("no run was in flight")
+                                      : std::to_string(n) + (n == 1 ? " run" : " runs") +
+                                            " in flight marked interrupted" + where;
+      // A progress bar may be open on a terminal: start on a line of its own.
+      std::fprintf(stderr,
+                   "%s%s: stopped by %s: %s; every finished run is kept in the store.\n"
+                   "%s: to resume, run the same command again: %s\n",
+                   ::isatty(STDERR_FILENO) == 1 ? "\n" : "", who.c_str(), name.c_str(),
+                   runs.c_str(), who.c_str(), command_line().c_str());
+    }
+    // At once, without unwinding: the worker threads are inside simulations that cannot be
+    // cancelled, and every committed result is already durable (synchronous=FULL).
+    std::_Exit(128 + sig);
+  }).detach();
+}
+
+} // namespace
 
 ExecutionArgs read_execution_args(Args& args) {
   ExecutionArgs e;
@@ -78,10 +182,17 @@ PreparedCampaign prepare_campaign(nlohmann::json doc, const std::string& file,
   return p;
 }
 
-Execution::Execution(ExecutionArgs args) : args_(std::move(args)) {
-  if (args_.executor != "mpi") return;
+Execution::Execution(ExecutionArgs args, std::string who) : args_(std::move(args)) {
+  // Before MPI starts its own threads, so that they inherit the mask too.
+  block_stop_signals();
+  if (args_.executor != "mpi") {
+    watch_stop_signals(std::move(who), true);
+    return;
+  }
 #ifdef DEMCAL_HAVE_CLUSTER
   mpi_ = std::make_unique<Mpi>();
+  // Worker ranks hold no store and print nothing: they only stop.
+  watch_stop_signals(std::move(who), mpi_->session.primary());
   if (mpi_->session.size() < 2)
     throw InputError("--executor mpi needs at least 2 MPI ranks (rank 0 owns the store, the "
                      "others run simulations), this job has 1: start it with mpirun -np K or "

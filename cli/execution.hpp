@@ -5,7 +5,8 @@
 // ranks (simulations only). docs/cluster.md.
 //
 // A command plugs in as cmd_campaign_run.cpp does:
-//   Execution exec(read_execution_args(args));         // before anything prints: MPI starts here
+//   Execution exec(read_execution_args(args), "demcal campaigns run");  // before any thread
+//                                                       // starts: MPI and Ctrl-C handling here
 //   auto prepare = [&] { return prepare_campaign(doc, label, registry, exec.jobs(), progress); };
 //   if (!exec.primary()) return exec.serve(prepare);    // worker ranks end here
 //   PreparedCampaign c = exec.finish(prepare());        // rank 0 / local: attaches the executor
@@ -54,8 +55,13 @@ PreparedCampaign prepare_campaign(nlohmann::json doc, const std::string& file,
 class Execution {
 public:
   /// Starts MPI for --executor mpi (InputError, exit status 2, when this demcal was built without
-  /// MPI, or the job has a single rank).
-  explicit Execution(ExecutionArgs args);
+  /// MPI, or the job has a single rank), and takes over SIGINT (Ctrl-C), SIGTERM and SIGHUP for
+  /// the rest of the process: on the first of them the runs in flight are marked interrupted in
+  /// the store (db::interrupt_claimed_runs), `who` says on stderr how to resume (the same command
+  /// line), and the process exits at once with 128 + the signal. It does not wait for the runs in
+  /// flight: a DEM run cannot be cancelled, and one can take minutes. Must be constructed before
+  /// any other thread starts, so that every thread inherits the blocked signals.
+  explicit Execution(ExecutionArgs args, std::string who = "demcal");
   ~Execution();
   Execution(const Execution&) = delete;
   Execution& operator=(const Execution&) = delete;

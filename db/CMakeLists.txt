@@ -4,6 +4,7 @@ find_package(SQLite3 3.38 REQUIRED)  # 3.38: JSON functions built in (json_valid
 
 add_library(demcal_db
   src/canonical_json.cpp
+  src/claims.cpp
   src/clock.cpp
   src/records.cpp
   src/schema.cpp

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <set>
+#include <thread>
 #include <utility>
 
 #include "demcal/db/hash.hpp"
@@ -25,6 +26,22 @@ using Clock = std::chrono::steady_clock;
 
 // Coded coordinates closer than this to a trust-region face count as on it (and inside it).
 constexpr double kBoxSlack = 1e-9;
+
+// How often a campaign another process runs is looked at again.
+constexpr auto kHoldPoll = std::chrono::milliseconds(500);
+
+// Releases the campaign when Campaign::run leaves, by return or by exception.
+class CampaignHold {
+public:
+  CampaignHold(db::Store& store, db::CampaignId id) : store_(store), id_(id) {}
+  ~CampaignHold() { store_.release_campaign(id_); }
+  CampaignHold(const CampaignHold&) = delete;
+  CampaignHold& operator=(const CampaignHold&) = delete;
+
+private:
+  db::Store& store_;
+  db::CampaignId id_;
+};
 
 doe::Design make_design(const DesignSpec& spec, std::size_t k, std::int64_t seed) {
   const std::string what = "design \"" + spec.name + "\"";
@@ -648,6 +665,23 @@ Summary Campaign::run(db::Store& store) const {
   spec.simulator = options_.simulator_source;
   s.resumed = store.find_campaign(name_).has_value();
   s.campaign = store.open_campaign(spec);
+  // One runner per campaign: a second process started on the same campaign waits for the first
+  // instead of racing it through fits and verifications, then resumes what it left (all of it
+  // served from the store when it finished).
+  if (!store.hold_campaign(s.campaign)) {
+    if (options_.progress) {
+      Progress p;
+      p.stage = Progress::Stage::plan;
+      p.message = "campaign " + name_ + " is being run by another process on store " +
+                  store.path() +
+                  "; waiting for it to finish (nothing is lost by stopping this one)";
+      options_.progress(p);
+    }
+    while (!store.hold_campaign(s.campaign))
+      std::this_thread::sleep_for(kHoldPoll);
+    s.resumed = true;
+  }
+  const CampaignHold hold(store, s.campaign);
   store.set_campaign_status(s.campaign, db::CampaignStatus::running);
   // This process owns the campaign now: a run still `running` was left by a process that died.
   s.interrupted = store.mark_interrupted(

@@ -202,8 +202,17 @@ std::vector<Observation> Evaluator::evaluate(const std::vector<PlannedRun>& runs
       report(std::to_string(busy.size()) + " runs are being computed by another process; waiting");
       std::this_thread::sleep_for(kBusyPoll);
       std::vector<std::size_t> still;
-      for (std::size_t i : busy)
-        if (in_flight >= slots || stop || !claim(i)) still.push_back(i);
+      for (std::size_t i : busy) {
+        if (in_flight >= slots || stop) {
+          still.push_back(i);
+          continue;
+        }
+        // If the process computing it died meanwhile, its row would stay running for ever:
+        // take it over (the store knows whether a live connection still has it).
+        store_.mark_abandoned(obs[i].id,
+                              "interrupted: the process computing it stopped; re-run by another");
+        if (!claim(i)) still.push_back(i);
+      }
       busy = std::move(still);
       continue;
     }

@@ -1,7 +1,13 @@
 #include "sqlite.hpp"
 
+#include <sys/resource.h>
+
 #include <algorithm>
+#include <cctype>
+#include <cerrno>
 #include <climits>
+#include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <system_error>
 
@@ -32,6 +38,7 @@ Connection::Connection(std::string path, bool read_only, std::chrono::millisecon
                      (read_only_ ? "" : " (does its directory exist, and is it writable?)"));
   }
   sqlite3_extended_result_codes(db_, 1);
+  if (read_only_ && needs_immutable()) reopen_immutable();
   // A file that cannot be opened for writing is silently opened read-only by SQLite; every later
   // write would then fail far from the cause. Refuse it here instead.
   if (!read_only_ && sqlite3_db_readonly(db_, "main") == 1) {
@@ -44,12 +51,63 @@ Connection::Connection(std::string path, bool read_only, std::chrono::millisecon
   sqlite3_busy_timeout(db_, static_cast<int>(ms));
 }
 
+// A WAL store is read through its -shm file, which a reader creates when it is missing. On a
+// read-only file system (a read-only mount, a snapshot) it cannot, and SQLite refuses to read at
+// all ("unable to open database file"). Without -wal and -shm files no writer has the store open
+// (a writer creates both), and nobody can become one on read-only media, so the file is immutable
+// there and may be read as such.
+bool Connection::needs_immutable() {
+  std::error_code ec;
+  if (std::filesystem::exists(path_ + "-wal", ec) || std::filesystem::exists(path_ + "-shm", ec))
+    return false;
+  const int rc = sqlite3_exec(db_, "SELECT count(*) FROM sqlite_master", nullptr, nullptr, nullptr);
+  return (rc & 0xff) == SQLITE_CANTOPEN;
+}
+
+void Connection::reopen_immutable() {
+  sqlite3_close_v2(db_);
+  db_ = nullptr;
+  // A URI filename: every byte but the unreserved ones percent-encoded, so that '?', '#' and '%'
+  // in the path stay part of it.
+  std::string uri = "file:";
+  for (unsigned char ch : path_) {
+    if (std::isalnum(ch) || ch == '/' || ch == '.' || ch == '-' || ch == '_' || ch == '~') {
+      uri += static_cast<char>(ch);
+    } else {
+      char hex[4];
+      std::snprintf(hex, sizeof hex, "%%%02X", ch);
+      uri += hex;
+    }
+  }
+  uri += "?immutable=1";
+  const int rc =
+      sqlite3_open_v2(uri.c_str(), &db_, SQLITE_OPEN_READONLY | SQLITE_OPEN_URI, nullptr);
+  if (rc != SQLITE_OK) {
+    const std::string detail = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
+    sqlite3_close_v2(db_);
+    db_ = nullptr;
+    throw InputError("cannot open store " + path_ + " on a read-only file system: " + detail);
+  }
+  sqlite3_extended_result_codes(db_, 1);
+}
+
 Connection::~Connection() {
   for (auto& [sql, stmt] : cache_)
     sqlite3_finalize(stmt);
   // close_v2 never fails for lack of finalisation; in WAL mode the last connection to close
   // checkpoints and removes the -wal and -shm files.
   sqlite3_close_v2(db_);
+}
+
+bool Connection::no_space_left() const {
+  std::error_code ec;
+  const auto space = std::filesystem::space(std::filesystem::absolute(path_, ec).parent_path(), ec);
+  return !ec && space.available == 0;
+}
+
+bool Connection::file_size_limited() {
+  struct rlimit limit {};
+  return ::getrlimit(RLIMIT_FSIZE, &limit) == 0 && limit.rlim_cur != RLIM_INFINITY;
 }
 
 void Connection::fail(int rc, std::string_view what) const {
@@ -71,6 +129,24 @@ void Connection::fail(int rc, std::string_view what) const {
   case SQLITE_FULL:
     throw InputError("cannot write store " + path_ + ": the disk or quota is full (while " +
                      during + ")");
+  case SQLITE_IOERR: {
+    // SQLite reports a failed write() as a full disk only when the write was short; the same
+    // causes failing outright come as I/O errors. The errno behind them tells them apart when
+    // SQLite kept it; when it did not, the limits of this process and the file system still do.
+    const int e = db_ ? sqlite3_system_errno(db_) : 0;
+    if (e == ENOSPC || e == EDQUOT || (e == 0 && no_space_left()))
+      throw InputError("cannot write store " + path_ + ": the disk or quota is full (while " +
+                       during + ")");
+    if (e == EFBIG || (e == 0 && file_size_limited()))
+      throw InputError("cannot write store " + path_ +
+                       ": the file size limit of this process is reached (ulimit -f; while " +
+                       during + ")");
+    if (e == EROFS)
+      throw InputError("store " + path_ + " is not writable: read-only file system (while " +
+                       during + ")");
+    throw StoreError("store " + path_ + ": " + during + " failed: " + detail +
+                     (e ? std::string(" (") + std::strerror(e) + ")" : std::string()));
+  }
   case SQLITE_BUSY:
   case SQLITE_LOCKED:
     // Usually after waiting the whole busy timeout; SQLite also refuses at once where waiting
@@ -192,6 +268,12 @@ Transaction::~Transaction() {
 
 void Transaction::commit() {
   c_.exec("COMMIT", what_);
+  open_ = false;
+}
+
+void Transaction::rollback() {
+  if (open_ && sqlite3_get_autocommit(c_.handle()) == 0)
+    sqlite3_exec(c_.handle(), "ROLLBACK", nullptr, nullptr, nullptr);
   open_ = false;
 }
 

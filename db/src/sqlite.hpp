@@ -37,6 +37,14 @@ public:
   sqlite3_stmt* statement(const char* sql);
 
 private:
+  /// For the message of an I/O error without its errno: the store's file system is full; this
+  /// process runs under a file size limit (ulimit -f).
+  bool no_space_left() const;
+  static bool file_size_limited();
+  /// Read-only connections: whether the file can only be read as immutable (sqlite.cpp).
+  bool needs_immutable();
+  void reopen_immutable();
+
   sqlite3* db_ = nullptr;
   std::string path_;
   bool read_only_;
@@ -96,6 +104,8 @@ public:
   Transaction(const Transaction&) = delete;
   Transaction& operator=(const Transaction&) = delete;
   void commit();
+  /// Ends the transaction now, writing nothing (what the destructor does otherwise).
+  void rollback();
 
 private:
   Connection& c_;

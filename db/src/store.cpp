@@ -2,9 +2,11 @@
 
 #include <chrono>
 #include <cmath>
+#include <set>
 #include <unordered_map>
 #include <utility>
 
+#include "claims.hpp"
 #include "clock.hpp"
 #include "demcal/db/hash.hpp"
 #include "demcal/util/error.hpp"
@@ -28,7 +30,18 @@ int latest_schema_version() {
 struct Store::Impl {
   Impl(const std::string& path, OpenMode mode, StoreOptions options)
       : conn(path, mode == OpenMode::read_only, options.busy_timeout),
-        version(detail::prepare(conn)) {}
+        version(detail::prepare(conn)) {
+    // After prepare(): a file refused as foreign, corrupt or too new gets no lock file beside it.
+    if (mode == OpenMode::read_write) locks = std::make_unique<detail::ClaimLocks>(path);
+  }
+  ~Impl() {
+    // Runs still claimed here are abandoned with this connection (their locks go with it): they
+    // are no longer this process's to mark interrupted when it is stopped.
+    for (const auto& [id, start] : claims)
+      detail::unregister_claim(conn.path(), id);
+  }
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
 
   Connection conn;
   int version;
@@ -36,6 +49,18 @@ struct Store::Impl {
   // do not jump with clock adjustments. A run finished by another connection than the one that
   // claimed it falls back to the difference of the stored timestamps.
   std::unordered_map<std::int64_t, std::chrono::steady_clock::time_point> claims;
+  // The live-connection locks of the runs claimed and the campaigns held here (claims.hpp); null
+  // for a read-only connection, which never claims.
+  std::unique_ptr<detail::ClaimLocks> locks;
+  std::set<std::int64_t> campaigns_held;
+
+  /// After the transaction that ended a run (done, failed, interrupted) committed: the run is no
+  /// longer this connection's. Harmless for a run it never claimed.
+  void end_claim(RunId id) {
+    claims.erase(id.value);
+    if (locks) locks->unlock_run(id.value);
+    detail::unregister_claim(conn.path(), id.value);
+  }
 
   std::optional<double> measured_wall_time(RunId id) const {
     auto it = claims.find(id.value);
@@ -533,10 +558,35 @@ RunClaim Store::begin_run(const RunSpec& spec, std::optional<CampaignId> campaig
     }
     claim = {existing->id, ClaimOutcome::claimed, RunStatus::running, existing->attempts + 1};
   }
+  // The run's lock is taken before the row commits as running, so that no other connection ever
+  // sees it running and unlocked (abandoned) while this one computes it.
+  if (claim.outcome == ClaimOutcome::claimed && self.locks &&
+      !self.locks->lock_run(claim.id.value)) {
+    // The connection that ended this run a moment ago has committed but not yet dropped its
+    // lock (claims.hpp). The transaction rolls back; the caller asks again, as for a busy run.
+    if (!existing) return {RunId{}, ClaimOutcome::busy, RunStatus::pending, 0};
+    return {existing->id, ClaimOutcome::busy, existing->status, existing->attempts};
+  }
   if (campaign) link_run(c, *campaign, claim.id);
-  tx.commit();
-  if (claim.outcome == ClaimOutcome::claimed)
-    self.claims[claim.id.value] = std::chrono::steady_clock::now();
+  const bool claimed = claim.outcome == ClaimOutcome::claimed;
+  if (claimed && !detail::register_claim(c.path(), claim.id.value)) {
+    // The process is stopping (interrupt_claimed_runs): a run claimed now would be left running
+    // with nobody to compute it or to mark it interrupted. Nothing is written, and this thread
+    // holds no lock of the store while the process exits.
+    if (self.locks) self.locks->unlock_run(claim.id.value);
+    tx.rollback();
+    detail::wait_for_exit();
+  }
+  try {
+    tx.commit();
+  } catch (...) {
+    if (claimed) {
+      if (self.locks) self.locks->unlock_run(claim.id.value);
+      detail::unregister_claim(c.path(), claim.id.value);
+    }
+    throw;
+  }
+  if (claimed) self.claims[claim.id.value] = std::chrono::steady_clock::now();
   return claim;
 }
 
@@ -578,7 +628,7 @@ void Store::finish_run(RunId id, const std::vector<Response>& responses) {
     }
   }
   tx.commit();
-  self.claims.erase(id.value);
+  self.end_claim(id);
 }
 
 void Store::fail_run(RunId id, const std::string& reason) {
@@ -595,7 +645,7 @@ void Store::fail_run(RunId id, const std::string& reason) {
     q.run();
   }
   tx.commit();
-  self.claims.erase(id.value);
+  self.end_claim(id);
 }
 
 void Store::mark_interrupted(RunId id, const std::string& reason) {
@@ -614,28 +664,106 @@ void Store::mark_interrupted(RunId id, const std::string& reason) {
     q.run();
   }
   tx.commit();
-  self.claims.erase(id.value);
+  self.end_claim(id);
 }
 
+namespace {
+
+void set_interrupted(Connection& c, RunId id, const std::string& reason) {
+  Query q(c, "UPDATE runs SET status = 'interrupted', reason = ?2 WHERE id = ?1",
+          "marking a run interrupted");
+  q.bind(1, id.value).bind(2, reason);
+  q.run();
+}
+
+} // namespace
+
 std::size_t Store::mark_interrupted(std::optional<CampaignId> campaign, const std::string& reason) {
-  auto& c = impl().conn;
+  auto& self = impl();
+  auto& c = self.conn;
   DEMCAL_ASSERT(!reason.empty(), "interrupted runs need a reason");
   Transaction tx(c, "marking abandoned runs interrupted");
+  std::vector<RunId> running;
   {
     Query q(c,
-            "UPDATE runs SET status = 'interrupted', reason = ?1 WHERE status = 'running' AND "
-            "(?2 IS NULL OR id IN (SELECT run_id FROM campaign_runs WHERE campaign_id = ?2))",
-            "marking abandoned runs interrupted");
-    q.bind(1, reason);
+            "SELECT id FROM runs WHERE status = 'running' AND "
+            "(?1 IS NULL OR id IN (SELECT run_id FROM campaign_runs WHERE campaign_id = ?1)) "
+            "ORDER BY id",
+            "finding abandoned runs");
     if (campaign)
-      q.bind(2, campaign->value);
+      q.bind(1, campaign->value);
     else
-      q.bind_null(2);
-    q.run();
+      q.bind_null(1);
+    while (q.step())
+      running.push_back(RunId{q.int64(0)});
   }
-  const auto n = static_cast<std::size_t>(c.changes());
+  std::vector<RunId> marked;
+  for (const RunId id : running) {
+    // Looked at inside the write transaction: no connection can claim or end a run meanwhile.
+    if (self.locks && self.locks->run_held_elsewhere(id.value)) continue; // a live process has it
+    set_interrupted(c, id, reason);
+    marked.push_back(id);
+  }
   tx.commit();
-  return n;
+  for (const RunId id : marked)
+    self.end_claim(id);
+  return marked.size();
+}
+
+bool Store::mark_abandoned(RunId id, const std::string& reason) {
+  auto& self = impl();
+  auto& c = self.conn;
+  DEMCAL_ASSERT(!reason.empty(), "an interrupted run needs a reason");
+  Transaction tx(c, "marking an abandoned run interrupted");
+  {
+    Query q(c, "SELECT status FROM runs WHERE id = ?1", "reading a run's status");
+    q.bind(1, id.value);
+    if (!q.step() || q.text(0) != to_string(RunStatus::running)) return false;
+  }
+  if (self.locks && self.locks->run_held_elsewhere(id.value)) return false;
+  set_interrupted(c, id, reason);
+  tx.commit();
+  self.end_claim(id);
+  return true;
+}
+
+bool Store::hold_campaign(CampaignId id) {
+  auto& self = impl();
+  if (!self.locks)
+    throw InvariantError("store " + self.conn.path() +
+                         " was opened read-only: it cannot hold a campaign");
+  if (self.campaigns_held.count(id.value)) return true;
+  if (!self.locks->lock_campaign(id.value)) return false;
+  self.campaigns_held.insert(id.value);
+  return true;
+}
+
+void Store::release_campaign(CampaignId id) {
+  auto& self = impl();
+  if (self.campaigns_held.erase(id.value) && self.locks) self.locks->unlock_campaign(id.value);
+}
+
+std::map<std::string, std::size_t> interrupt_claimed_runs(const std::string& reason) {
+  std::map<std::string, std::size_t> marked;
+  for (const auto& [path, ids] : detail::stop_claims()) {
+    try {
+      // A connection of its own: the one that claimed the runs belongs to another thread, which
+      // may be in the middle of a transaction. A short wait: the process is about to exit.
+      Store s(path, OpenMode::read_write, {.busy_timeout = std::chrono::milliseconds(5000)});
+      for (const std::int64_t id : ids) {
+        try {
+          s.mark_interrupted(RunId{id}, reason);
+          ++marked[path];
+        } catch (const InvariantError&) {
+          // It ended (done or failed) between the copy of the registry and now: nothing to mark.
+        }
+      }
+    } catch (const std::exception&) {
+      // The store cannot be written right now (locked, disk full): its rows stay `running`, and
+      // the next run of the campaign marks them interrupted, as after a SIGKILL.
+    }
+  }
+  return marked;
 }
 
 std::optional<RunRecord> Store::find_done_run(std::string_view config_hash) const {

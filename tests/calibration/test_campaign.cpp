@@ -6,6 +6,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <future>
 #include <set>
 #include <stdexcept>
 #include <thread>
@@ -530,10 +531,11 @@ TEST_CASE("A run another live process is computing is waited for, not computed t
   cfg["tolerance"] = 5;
   const CampaignFile f = parse(cfg);
   const Campaign c = make_campaign(f);
-  // Another campaign, in another connection, has claimed design run 2 and is computing it.
+  // Another campaign, in another connection that stays open while it computes (a live process),
+  // has claimed design run 2.
   const db::RunSpec shared = plan_spec(f, c, 1);
-  db::RunId id;
-  {
+  std::promise<db::RunId> claimed;
+  std::thread finisher([&] {
     db::Store other(path);
     db::CampaignSpec spec;
     spec.name = "other";
@@ -541,9 +543,8 @@ TEST_CASE("A run another live process is computing is waited for, not computed t
     spec.factors = f.options.space.to_json();
     spec.fidelity = "exact";
     spec.config = {{"purpose", "shares a run"}};
-    id = other.begin_run(shared, other.open_campaign(spec)).id;
-  }
-  std::thread finisher([&] {
+    const db::RunId run = other.begin_run(shared, other.open_campaign(spec)).id;
+    claimed.set_value(run);
     std::this_thread::sleep_for(std::chrono::milliseconds(700));
     Parameters p;
     for (const auto& [k, v] : shared.parameters.items())
@@ -552,9 +553,9 @@ TEST_CASE("A run another live process is computing is waited for, not computed t
     std::vector<db::Response> responses;
     for (const auto& [k, v] : r.scalars)
       responses.push_back(db::Response::scalar(k, v));
-    db::Store other(path);
-    other.finish_run(id, responses);
+    other.finish_run(run, responses);
   });
+  const db::RunId id = claimed.get_future().get();
   Summary s;
   {
     db::Store store(path);
@@ -571,6 +572,46 @@ TEST_CASE("A run another live process is computing is waited for, not computed t
   const db::Store store(path, db::OpenMode::read_only);
   CHECK(store.runs({}, false).size() == s.runs);
   CHECK(store.run(id)->attempts == 1);
+}
+
+TEST_CASE("A shared run whose process died while the campaign waited for it is computed here",
+          "[calibration][campaign][resume]") {
+  TempDir dir;
+  const std::string path = dir.file("s.sqlite");
+  json cfg = two_factor_campaign();
+  cfg["refine"] = 0;
+  cfg["tolerance"] = 5;
+  const CampaignFile f = parse(cfg);
+  const Campaign c = make_campaign(f);
+  // Another campaign claimed design run 2, and its connection closed without a result: what a
+  // killed process leaves. The row says `running`; no live connection holds it.
+  const db::RunSpec shared = plan_spec(f, c, 1);
+  db::RunId id;
+  {
+    db::Store other(path);
+    db::CampaignSpec spec;
+    spec.name = "other";
+    spec.design = "ff";
+    spec.factors = f.options.space.to_json();
+    spec.fidelity = "exact";
+    spec.config = {{"purpose", "shares a run"}};
+    id = other.begin_run(shared, other.open_campaign(spec)).id;
+  }
+  Summary s;
+  {
+    db::Store store(path);
+    s = c.run(store);
+  }
+  INFO(s.message);
+  CHECK(s.status != Summary::Status::failed);
+  REQUIRE(s.rounds.size() == 1);
+  CHECK(s.rounds[0].fitted == 4);
+  CHECK(s.interrupted == 0); // not a run of this campaign's own killed process
+  CHECK(s.computed == s.runs);
+  const db::Store store(path, db::OpenMode::read_only);
+  CHECK(store.runs({}, false).size() == s.runs);
+  CHECK(store.run(id)->status == db::RunStatus::done);
+  CHECK(store.run(id)->attempts == 2); // taken over in the same row
 }
 
 TEST_CASE("A quadratic surrogate on a Box-Behnken design calibrates a curved response",

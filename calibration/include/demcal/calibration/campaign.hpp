@@ -244,7 +244,9 @@ public:
   /// Runs of the initial design (points times replicates).
   std::size_t initial_runs() const;
 
-  /// Runs or resumes the campaign in `store`. Throws InputError only for what could not be
+  /// Runs or resumes the campaign in `store`. When another live process runs the same campaign
+  /// on the store, first waits for it to finish (db::Store::hold_campaign; the progress callback
+  /// says so), then resumes what it left. Throws InputError only for what could not be
   /// checked in advance (the store holds another campaign under this name; a refinement point
   /// the simulator rejects); a simulator exception is rethrown after the runs in flight are
   /// committed and the failing one is marked interrupted.

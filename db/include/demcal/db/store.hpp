@@ -12,6 +12,10 @@
 //  - Several processes may share a store: the file is in WAL mode (readers never block the
 //    writer), writes take the single write lock up front (BEGIN IMMEDIATE) and wait for it up to
 //    StoreOptions::busy_timeout.
+//  - A run that a live connection computes is never taken for abandoned: a read-write connection
+//    holds a kernel lock per claimed run (and per campaign it runs) in `<store>-lock` beside the
+//    file, which the kernel drops when the connection closes or its process dies. So resuming one
+//    campaign while another process computes runs it shares leaves those runs alone.
 //
 // A Store is one SQLite connection. It is movable, not copyable, and not thread-safe: use one
 // Store per thread (any number of them may be open on the same file).
@@ -50,7 +54,8 @@ struct StoreOptions {
 enum class ClaimOutcome {
   claimed, // the caller must compute the run, then call finish_run() or fail_run()
   stored,  // the result is already in the store (status done, or failed without retry_failed)
-  busy,    // another live process is computing it right now (status running); not claimed
+  busy,    // another live process is computing it right now (status running), or has just
+           // ended it and not yet let go of it (for an instant); not claimed: ask again later
 };
 
 struct RunClaim {
@@ -123,10 +128,21 @@ public:
   void fail_run(RunId id, const std::string& reason);
   /// Marks one running run interrupted (its process is stopping without a result).
   void mark_interrupted(RunId id, const std::string& reason);
-  /// Resume: marks every `running` run of `campaign` (of the whole store when empty) interrupted
-  /// and returns how many. Call it only when no other live process works on that campaign: a
-  /// running row cannot tell a live process from a killed one.
+  /// Resume: marks every `running` run of `campaign` (of the whole store when empty) that no
+  /// other live connection is computing interrupted, and returns how many. Runs this connection
+  /// claimed count as abandoned: the caller declares that it computes none of them any more.
   std::size_t mark_interrupted(std::optional<CampaignId> campaign, const std::string& reason);
+  /// Marks one run interrupted when it is `running` and no other live connection computes it (its
+  /// process died while this one waited for the result); true when it did. Then begin_run()
+  /// claims it here.
+  bool mark_abandoned(RunId id, const std::string& reason);
+
+  /// Makes this connection the runner of a campaign: true when it now holds the campaign, false
+  /// when another live connection (of this process or another) does. Held until
+  /// release_campaign() or until the connection closes or its process dies. A read-write
+  /// connection only (InvariantError otherwise).
+  bool hold_campaign(CampaignId id);
+  void release_campaign(CampaignId id);
 
   /// Records the role a run plays in a campaign it is linked to (plan_run or begin_run linked it),
   /// e.g. "validation" for the runs `demcal compare --validate` adds to a finished campaign. The
@@ -170,5 +186,15 @@ private:
   std::unique_ptr<Impl> impl_;
   Impl& impl() const;
 };
+
+/// Marks interrupted, with `reason`, every run that a Store of this process has claimed and not
+/// yet ended, each through a new connection to its store; returns store path -> runs marked. For
+/// a process about to exit on SIGINT or SIGTERM (from a thread that waits for the signal, never
+/// from a signal handler): the runs it leaves read `interrupted` at once rather than `running`.
+/// Never throws; a store that cannot be written keeps its rows running, which the next resume
+/// marks interrupted as after a SIGKILL. Afterwards no Store of this process claims a run:
+/// begin_run() would leave it running with nobody to compute it, so the thread calling it waits,
+/// holding no lock, for the process to exit.
+std::map<std::string, std::size_t> interrupt_claimed_runs(const std::string& reason);
 
 } // namespace demcal::db
