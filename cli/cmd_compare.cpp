@@ -73,6 +73,19 @@ void print_text(const calibration::CampaignComparison& c,
   std::printf("campaign %s (id %lld): surrogates of round %d (%s; rounds with surrogates: %s)\n",
               c.name.c_str(), static_cast<long long>(c.campaign.value), c.round,
               c.best ? "the best verified round" : "not the best verified round", rounds.c_str());
+  std::printf("targets:");
+  for (const calibration::TargetSpec& t : c.targets)
+    std::printf(" %s = %s", t.response.c_str(), num(t.measured).c_str());
+  std::printf("\n");
+  if (c.data) {
+    std::printf("data: dataset %lld \"%s\" (%s)\n", static_cast<long long>(c.data->id.value),
+                c.data->name.c_str(), c.data->source.c_str());
+    for (const std::string& line : c.provenance)
+      std::printf("  %s\n", line.c_str());
+  } else {
+    std::printf("data: no dataset stored with this campaign (a campaign file without \"data\"); "
+                "the targets' sources are unknown\n");
+  }
   for (const calibration::ResponseComparison& r : c.responses) {
     std::printf("\n%s: %s surrogate #%lld fitted to %zu runs: R^2 %s, Q^2 %s\n", r.response.c_str(),
                 r.model.c_str(), static_cast<long long>(r.surrogate.value), r.fitted,

@@ -203,6 +203,12 @@ CampaignComparison compare_campaign(const db::Store& store, db::CampaignId id,
       const auto it = round_of_surrogate.find(c.surrogate->value);
       if (it != round_of_surrogate.end()) calibration_of[it->second] = c;
     }
+  for (const db::CalibrationRecord& c : store.calibrations(id))
+    if (c.dataset && !out.data) out.data = store.dataset(*c.dataset);
+  if (out.data && out.data->content.contains("provenance") &&
+      out.data->content["provenance"].is_array())
+    for (const json& line : out.data->content["provenance"])
+      if (line.is_string()) out.provenance.push_back(line.get<std::string>());
   std::optional<int> best;
   for (const auto& [r, c] : calibration_of)
     if (c.error && (!best || *c.error < *calibration_of[*best].error)) best = r;
@@ -512,12 +518,24 @@ json to_json(const CampaignComparison& c) {
   json rounds = json::array();
   for (int r : c.rounds)
     rounds.push_back(r);
+  json targets = json::array();
+  for (const TargetSpec& t : c.targets)
+    targets.push_back({{"response", t.response}, {"measured", t.measured}, {"weight", t.weight}});
+  json data = nullptr;
+  if (c.data)
+    data = {{"dataset", c.data->id.value},
+            {"name", c.data->name},
+            {"material", c.data->material},
+            {"source", c.data->source},
+            {"provenance", c.provenance}};
   return {{"campaign", c.campaign.value},
           {"name", c.name},
           {"round", c.round},
           {"best_round", c.best},
           {"rounds", rounds},
           {"tolerance", number_or_null(c.tolerance)},
+          {"targets", targets},
+          {"data", data},
           {"responses", responses},
           {"failed", failed}};
 }

@@ -111,7 +111,7 @@ CampaignFile parse_campaign(const json& j, const std::string& file,
                             const SimulatorRegistry& registry) {
   const JsonNode root(j, file);
   root.allow_keys({"name", "simulator", "factors", "derived", "design", "surrogate", "optimizer",
-                   "targets", "tolerance", "refine", "seed", "replicates", "on_failure"});
+                   "targets", "tolerance", "refine", "seed", "replicates", "on_failure", "data"});
   CampaignFile out;
   out.file = file;
   Options& o = out.options;
@@ -157,6 +157,22 @@ CampaignFile parse_campaign(const json& j, const std::string& file,
     if (ts.measured == 0.0) t.child("measured").fail("must not be 0 (errors are relative to it)");
     ts.weight = t.number("weight", Range::positive(), 1.0);
     o.targets.push_back(ts);
+  }
+  if (root.has("data")) {
+    const JsonNode d = root.child("data");
+    d.allow_keys({"name", "material", "source", "content"});
+    db::DatasetSpec ds;
+    ds.name = d.string("name");
+    if (ds.name.empty()) d.child("name").fail("must not be empty");
+    ds.material = d.has("material") ? d.string("material") : std::string();
+    ds.source = d.has("source") ? d.string("source") : std::string();
+    if (d.has("content")) {
+      if (!d.child("content").raw().is_object()) d.child("content").fail("must be an object");
+      ds.content = d.child("content").raw();
+    } else {
+      ds.content = json::object();
+    }
+    o.dataset = std::move(ds);
   }
   if (root.has("refine")) o.refine = read_refine(root.child("refine"));
   o.seed = root.integer("seed", 0, kMaxSeed, 1);

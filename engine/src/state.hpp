@@ -55,7 +55,9 @@ template <class T> bool get(const char*& in, const char* end, std::vector<T>& v)
   in += sizeof n;
   if (n > static_cast<std::uint64_t>(end - in) / sizeof(T)) return false;
   v.resize(n);
-  std::memcpy(static_cast<void*>(v.data()), in, n * sizeof(T));
+  // An empty vector's data() may be null, and memcpy from or to null is undefined even for
+  // zero bytes (C11 7.24.1p2), which UBSan reports.
+  if (n > 0) std::memcpy(static_cast<void*>(v.data()), in, n * sizeof(T));
   in += n * sizeof(T);
   return true;
 }

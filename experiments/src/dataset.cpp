@@ -503,7 +503,8 @@ nlohmann::ordered_json load_ordered_json(const std::string& file) {
   ss << in.rdbuf();
   try {
     return nlohmann::ordered_json::parse(ss.str());
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
+    // parse_error, and out_of_range for a number no double holds (util's JsonNode::load_file).
     throw InputError(file + ": invalid JSON: " + e.what());
   }
 }

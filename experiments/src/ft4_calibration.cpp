@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "demcal/db/hash.hpp"
 #include "demcal/util/error.hpp"
 #include "demcal/util/format.hpp"
 #include "demcal/util/json_input.hpp"
@@ -117,7 +118,25 @@ nlohmann::json ft4_campaign_document(const MaterialFile& material, const Ft4Meas
           {"tolerance", s.tolerance_percent},
           {"refine", s.refine},
           {"seed", s.seed},
-          {"on_failure", "continue"}};
+          {"on_failure", "continue"},
+          {"data", ft4_targets_dataset(material, data, targets)}};
+}
+
+nlohmann::json ft4_targets_dataset(const MaterialFile& material, const Ft4Measurements& data,
+                                   const nlohmann::json& targets) {
+  const nlohmann::json content = {{"format", "demcal-targets"},
+                                  {"version", 1},
+                                  {"test", "FT4 BFE"},
+                                  {"file", data.file},
+                                  {"tip_speed_mm_s", data.tip_speed * 1e3},
+                                  {"targets", targets},
+                                  {"provenance", provenance(material, data)}};
+  // Named by its content, so that changed data (or the same material's data from another file)
+  // is stored next to the old, never over it.
+  return {{"name", data.name + " FT4 targets " + db::canonical_hash(content).substr(0, 12)},
+          {"material", data.name},
+          {"source", data.file},
+          {"content", content}};
 }
 
 std::vector<std::string> provenance(const MaterialFile& material, const Ft4Measurements& data) {

@@ -369,11 +369,55 @@ const Range kEnergy{0.0, 1e9, true, false};
 const Range kDepth = Range::closed(0.0, 1000.0);
 const Range kDensity{1.0, 30000.0, true, true};
 
+/// Offset of the first byte that does not start or continue a well-formed UTF-8 sequence (RFC
+/// 3629, section 4: no overlong forms, no surrogates, nothing above U+10FFFF), or npos. A cell the
+/// dataset stores must be valid UTF-8, or writing the JSON document fails.
+std::size_t first_invalid_utf8(const std::string& text) {
+  const auto byte = [&](std::size_t k) { return static_cast<unsigned char>(text[k]); };
+  std::size_t i = 0;
+  while (i < text.size()) {
+    const unsigned char c = byte(i);
+    std::size_t len = 0;
+    unsigned char lo = 0x80, hi = 0xBF; // allowed range of the second byte
+    if (c < 0x80)
+      len = 1;
+    else if (c >= 0xC2 && c <= 0xDF)
+      len = 2;
+    else if (c >= 0xE0 && c <= 0xEF) {
+      len = 3;
+      if (c == 0xE0) lo = 0xA0;
+      if (c == 0xED) hi = 0x9F;
+    } else if (c >= 0xF0 && c <= 0xF4) {
+      len = 4;
+      if (c == 0xF0) lo = 0x90;
+      if (c == 0xF4) hi = 0x8F;
+    } else {
+      return i;
+    }
+    if (i + len > text.size()) return i;
+    for (std::size_t k = 1; k < len; ++k) {
+      const unsigned char b = byte(i + k);
+      if (k == 1 ? (b < lo || b > hi) : (b < 0x80 || b > 0xBF)) return i;
+    }
+    i += len;
+  }
+  return std::string::npos;
+}
+
 } // namespace
 
 CsvTable parse_csv(const std::string& text, const std::string& file) {
   CsvTable t;
   t.file = file;
+  if (const std::size_t bad = first_invalid_utf8(text); bad != std::string::npos) {
+    // An FT4 export saved as Windows-1252 carries its unit signs (a micro or degree sign) as
+    // single bytes.
+    const long bad_line =
+        1 + static_cast<long>(
+                std::count(text.begin(), text.begin() + static_cast<std::ptrdiff_t>(bad), '\n'));
+    throw InputError(file + ": line " + std::to_string(bad_line) + ": text is not UTF-8 (byte " +
+                     std::to_string(bad) + "); save the CSV as UTF-8");
+  }
   std::size_t i = 0;
   if (text.compare(0, 3, "\xEF\xBB\xBF") == 0) i = 3; // UTF-8 byte order mark
   long line = 1;

@@ -52,6 +52,12 @@ TEST_CASE("compare prints the surrogate against the campaign's runs and validate
   CHECK_THAT(p.out, Catch::Contains("design") && Catch::Contains("verification") &&
                         Catch::Contains("validation"));
   CHECK_THAT(p.out, Catch::Contains("validation: 3 random points (seed 1): 3 computed, 0 reused"));
+  // Where the targets came from: the campaign file's "data", stored with its calibrations.
+  CHECK_THAT(p.out, Catch::Contains("targets: E_T = 131 bulk_density = 700"));
+  CHECK_THAT(p.out, Catch::Contains("data: dataset 1 \"synthetic analytic targets\" "
+                                    "(examples/calibration/analytic_seed.json)"));
+  CHECK_THAT(p.out,
+             Catch::Contains("  E_T = 131 mJ: an invented target for the analytic stand-in"));
   // The printed statistics are the stored surrogate's (4 decimals).
   {
     const db::Store s(store, db::OpenMode::read_only);
@@ -85,6 +91,9 @@ TEST_CASE("compare prints the surrogate against the campaign's runs and validate
   REQUIRE(doc.at("responses").size() == 2);
   CHECK(doc.at("responses")[0].at("response") == "E_T");
   CHECK(doc.at("responses")[0].at("points").size() >= 13);
+  CHECK(doc.at("data").at("name") == "synthetic analytic targets");
+  CHECK(doc.at("data").at("provenance").size() == 2);
+  CHECK(doc.at("targets")[1].at("measured") == 700.0);
   for (const char* f : {"parity_E_T.svg", "parity_bulk_density.svg"})
     CHECK_THAT(read_text(out_dir + "/" + f), Catch::StartsWith("<?xml"));
 }

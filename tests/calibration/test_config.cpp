@@ -79,6 +79,17 @@ TEST_CASE("The campaign's identity follows its configuration, not how it is run"
   json slow = seed_campaign();
   slow["simulator"]["sleep_s"] = 0.1; // changes no result
   CHECK(make_campaign(parse(slow)).config_hash() == one.config_hash());
+  // The data's provenance is stored with the calibrations, outside the identity.
+  json sourced = seed_campaign();
+  sourced["data"] = {{"name", "lab 2024"},
+                     {"source", "lab notebook 7"},
+                     {"content", {{"provenance", {"E_T: lab"}}}}};
+  const CampaignFile sf = parse(sourced);
+  REQUIRE(sf.options.dataset.has_value());
+  CHECK(sf.options.dataset->name == "lab 2024");
+  CHECK(sf.options.dataset->source == "lab notebook 7");
+  CHECK(sf.options.dataset->content.at("provenance")[0] == "E_T: lab");
+  CHECK(make_campaign(sf).config_hash() == one.config_hash());
   json named = seed_campaign();
   named["name"] = "lactose-ft4";
   CHECK(make_campaign(parse(named)).name() == "lactose-ft4");
@@ -162,6 +173,15 @@ TEST_CASE("Bad campaign files are refused with file, JSON path and allowed range
   j = seed_campaign();
   j.erase("simulator");
   rejects(j, "missing required key \"simulator\"");
+  j = seed_campaign();
+  j["data"] = {{"name", ""}};
+  rejects(j, "/data/name: must not be empty");
+  j = seed_campaign();
+  j["data"] = {{"name", "lab"}, {"content", 3}};
+  rejects(j, "/data/content: must be an object");
+  j = seed_campaign();
+  j["data"] = {{"name", "lab"}, {"lab", "x"}};
+  rejects(j, "/data/lab: unknown key \"lab\"");
 }
 
 TEST_CASE("A design that cannot support the surrogate is refused naming one that can",

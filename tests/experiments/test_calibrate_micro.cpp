@@ -52,6 +52,14 @@ TEST_CASE("calibrate P_32 at the micro preset reaches its target", "[integration
   CHECK(again.rc == 0);
   CHECK(counts(db) == before);
   CHECK(lines_of(again.out).back() == lines.back());
+  // compare says where the targets came from: the --data file, as calibrate printed it.
+  const auto cmp = run_demcal({"compare", "--db", db});
+  INFO(cmp.out << cmp.err);
+  REQUIRE(cmp.rc == 0);
+  CHECK(cmp.out.find("data: dataset 1 \"P_32 FT4 targets ") != std::string::npos);
+  CHECK(cmp.out.find("(" + kTarget + ")") != std::string::npos);
+  CHECK(cmp.out.find("  data for P_32: " + kTarget) != std::string::npos);
+  CHECK(counts(db) == before);
 }
 
 TEST_CASE("calibrate refuses bad input before simulating", "[integration][calibrate]") {

@@ -76,9 +76,18 @@ TEST_CASE("An imported FT4 CSV is read by calibrate exactly like the bundled fil
   CHECK(imported.file == out);
   CHECK(imported.E_T_mJ == 2223.2);
   CHECK(imported.bulk_density == 1005.88);
-  // The campaign calibrate runs is made from these: the same document, so the same campaign hash.
+  // The campaign calibrate runs is made from these: the same document, so the same campaign hash,
+  // but for its "data" object, the provenance stored outside the hash, which names each file.
   const CalibrateSettings s;
-  CHECK(ft4_campaign_document(m, bundled, s) == ft4_campaign_document(m, imported, s));
+  nlohmann::json from_bundled = ft4_campaign_document(m, bundled, s);
+  nlohmann::json from_imported = ft4_campaign_document(m, imported, s);
+  CHECK(from_bundled.at("data").at("source") == bundled.file);
+  CHECK(from_imported.at("data").at("source") == out);
+  CHECK(from_bundled.at("data").at("content").at("targets") ==
+        from_imported.at("data").at("content").at("targets"));
+  from_bundled.erase("data");
+  from_imported.erase("data");
+  CHECK(from_bundled == from_imported);
   // A directory holding the imported file (and the bundled mixing files) reads the same.
   fs::copy(data_directory() + "/mixing", dir.path() / "imported" / "mixing",
            fs::copy_options::recursive);

@@ -33,6 +33,10 @@ nlohmann::json JsonNode::load_file(const std::string& file) {
     return nlohmann::json::parse(ss.str());
   } catch (const nlohmann::json::parse_error& e) {
     throw InputError(file + ": invalid JSON: " + e.what());
+  } catch (const nlohmann::json::exception& e) {
+    // The parser raises out_of_range (406) for a number no double holds, e.g. 1E49117: still
+    // a defect of the user's file, not of demcal.
+    throw InputError(file + ": invalid JSON: " + e.what());
   }
 }
 

@@ -85,8 +85,10 @@ const EffectDefinition& find_effect(const std::string& name) {
 
 EffectValues effect_values(const EffectSpec& spec, const std::string& where) {
   const EffectDefinition& d = find_effect(spec.name);
-  for (const auto& [name, value] : spec.params) {
-    (void)value;
+  for (const auto& entry : spec.params) {
+    // A named reference, not a structured binding: clang before 16 cannot capture a binding in
+    // the lambda below.
+    const std::string& name = entry.first;
     const bool known = std::any_of(d.params.begin(), d.params.end(),
                                    [&](const EffectParameter& p) { return p.name == name; });
     if (!known)

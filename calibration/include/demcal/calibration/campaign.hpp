@@ -143,6 +143,12 @@ struct Options {
   /// `demcal compare --validate` can build the simulator again; not part of the identity (a
   /// different thread count or trace file builds the same simulator).
   nlohmann::json simulator_source = nullptr;
+  /// The measurements the targets were taken from, with their provenance (a campaign file's
+  /// "data" object): stored in the store's datasets table and linked to every calibration of the
+  /// campaign, so that `demcal compare` can say where its targets came from. Outside the hashed
+  /// configuration: the targets' values are in it already, and rewording a source must not make
+  /// the campaign a different one.
+  std::optional<db::DatasetSpec> dataset;
 
   // How to run; not part of the campaign's identity (changing them does not change a result).
   /// Worker threads that run simulations concurrently (>= 1), when `executor` is null.
@@ -199,7 +205,8 @@ struct Summary {
   /// The physical parameter names in the factor space's order (factors, then derived), for
   /// reports: Parameters maps are ordered by name.
   std::vector<std::string> parameter_names;
-  bool resumed = false;             ///< the campaign row existed before this call
+  bool resumed = false;                 ///< the campaign row existed before this call
+  std::optional<db::DatasetId> dataset; ///< Options::dataset as stored; empty without one
   std::size_t interrupted = 0;      ///< runs found `running` from a killed process, re-run in place
   std::size_t runs = 0;             ///< distinct runs the campaign used
   std::size_t computed = 0;         ///< simulated by this call
@@ -244,7 +251,9 @@ public:
   /// Runs of the initial design (points times replicates).
   std::size_t initial_runs() const;
 
-  /// Runs or resumes the campaign in `store`. Throws InputError only for what could not be
+  /// Runs or resumes the campaign in `store`. When another live process runs the same campaign
+  /// on the store, first waits for it to finish (db::Store::hold_campaign; the progress callback
+  /// says so), then resumes what it left. Throws InputError only for what could not be
   /// checked in advance (the store holds another campaign under this name; a refinement point
   /// the simulator rejects); a simulator exception is rethrown after the runs in flight are
   /// committed and the failing one is marked interrupted.

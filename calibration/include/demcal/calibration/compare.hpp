@@ -99,6 +99,11 @@ struct CampaignComparison {
   std::int64_t seed = 1;           ///< the campaign's first seed
   doe::FactorSpace space;
   std::vector<TargetSpec> targets;
+  /// The measurements the targets came from (Options::dataset), linked to the campaign's
+  /// calibrations; empty for a campaign stored without one. `provenance` is its content's
+  /// "provenance" lines, where every measured number comes from.
+  std::optional<db::DatasetRecord> data;
+  std::vector<std::string> provenance;
   std::vector<ResponseComparison> responses; ///< one per target, in target order
   std::vector<RunOutcome> failed;            ///< failed runs of the campaign, with their reasons
 };

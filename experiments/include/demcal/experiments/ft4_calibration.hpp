@@ -71,6 +71,11 @@ struct CalibrateSettings {
 nlohmann::json ft4_campaign_document(const MaterialFile& material, const Ft4Measurements& data,
                                      const CalibrateSettings& settings);
 
+/// The "data" object of a calibration campaign document (calibration/config.cpp): the targets
+/// as the campaign uses them and the provenance lines, named "<material> FT4 targets <hash>".
+nlohmann::json ft4_targets_dataset(const MaterialFile& material, const Ft4Measurements& data,
+                                   const nlohmann::json& targets);
+
 /// Provenance lines for the report and the terminal: where every number used comes from.
 std::vector<std::string> provenance(const MaterialFile& material, const Ft4Measurements& data);
 
