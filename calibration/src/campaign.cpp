@@ -92,7 +92,15 @@ double error_of(const std::vector<TargetSpec>& targets, const std::map<std::stri
 // ---- names -----------------------------------------------------------------------------------
 
 const char* to_string(OnFailure f) {
-  return f == OnFailure::stop ? "stop" : "continue";
+  switch (f) {
+  case OnFailure::continue_campaign:
+    return "continue";
+  case OnFailure::stop:
+    return "stop";
+  case OnFailure::replace:
+    return "replace";
+  }
+  DEMCAL_ASSERT(false, "unhandled OnFailure");
 }
 
 const char* to_string(RefineFit f) {
@@ -292,7 +300,7 @@ public:
   void run() {
     Eigen::VectorXd lower = Eigen::VectorXd::Constant(k_, -1.0);
     Eigen::VectorXd upper = Eigen::VectorXd::Constant(k_, 1.0);
-    if (!evaluate(c_.plan(), Progress::Stage::evaluate, 0)) return;
+    if (!evaluate(c_.plan(), Progress::Stage::evaluate, 0, Eigen::VectorXd::Zero(k_))) return;
     double h = o_.refine.scale;
     for (int r = 0; r <= o_.refine.rounds; ++r) {
       Round round;
@@ -322,7 +330,7 @@ public:
                              std::to_string(i + 1) + " (" + describe_point(p) + "): " + e.what());
           }
         }
-        if (!evaluate(points, Progress::Stage::refine, r)) return;
+        if (!evaluate(points, Progress::Stage::refine, r, c)) return;
       }
       round.lower = lower;
       round.upper = upper;
@@ -383,13 +391,50 @@ private:
   }
 
   /// Evaluates the points (rows, coded) once per seed; false when the campaign must stop.
-  bool evaluate(const Eigen::MatrixXd& points, Progress::Stage stage, int round) {
+  /// `centre` (coded) is the centre of the points' region, towards which OnFailure::replace
+  /// moves a failed point.
+  bool evaluate(const Eigen::MatrixXd& points, Progress::Stage stage, int round,
+                const Eigen::VectorXd& centre) {
     std::vector<PlannedRun> runs;
     for (Eigen::Index i = 0; i < points.rows(); ++i)
       for (std::int64_t seed : seeds_)
         runs.push_back(planned(points.row(i).transpose(), seed));
-    const auto batch = eval_.evaluate(runs, stage, round, o_.on_failure == OnFailure::stop);
-    return record(batch);
+    std::vector<Observation> batch =
+        eval_.evaluate(runs, stage, round, o_.on_failure == OnFailure::stop);
+    if (!record(batch)) return false;
+    if (o_.on_failure != OnFailure::replace) return true;
+    // Completing the design: deterministic points, so a resumed campaign plans the same
+    // replacements and finds them in the store.
+    for (int attempt = 1; attempt <= kMaxReplacements; ++attempt) {
+      std::vector<PlannedRun> again;
+      std::vector<db::RunId> replaced;
+      for (const Observation& ob : batch) {
+        if (ob.status != db::RunStatus::failed) continue;
+        const Eigen::VectorXd x = centre + 0.5 * (ob.run.coded - centre);
+        PlannedRun p = planned(x, ob.run.seed);
+        try {
+          o_.space.check_points(o_.space.decode_rows(x.transpose()), "a replacement point");
+          sim_.validate(p.parameters);
+        } catch (const InputError& e) {
+          progress(stage, round,
+                   "run " + std::to_string(ob.id.value) + " is not replaced: " + e.what());
+          continue;
+        }
+        again.push_back(std::move(p));
+        replaced.push_back(ob.id);
+      }
+      if (again.empty()) break;
+      progress(stage, round,
+               "replacing " + std::to_string(again.size()) + " failed run" +
+                   (again.size() == 1 ? "" : "s") + " by runs halfway to the centre (attempt " +
+                   std::to_string(attempt) + " of " + std::to_string(kMaxReplacements) + ")");
+      batch = eval_.evaluate(again, stage, round, false);
+      if (!record(batch)) return false;
+      for (std::size_t i = 0; i < batch.size(); ++i)
+        s_.replacements.push_back(
+            {replaced[i], batch[i].id, round, attempt, batch[i].status == db::RunStatus::done});
+    }
+    return true;
   }
 
   /// Appends a batch to the campaign's observations; false (campaign failed) when a run failed

@@ -177,9 +177,11 @@ CampaignFile parse_campaign(const json& j, const std::string& file,
   if (root.has("refine")) o.refine = read_refine(root.child("refine"));
   o.seed = root.integer("seed", 0, kMaxSeed, 1);
   o.replicates = static_cast<int>(root.integer("replicates", 1, 100, 1));
-  o.on_failure = root.choice("on_failure", {"continue", "stop"}, "continue") == "stop"
-                     ? OnFailure::stop
-                     : OnFailure::continue_campaign;
+  const std::string on_failure =
+      root.choice("on_failure", {"continue", "stop", "replace"}, "continue");
+  o.on_failure = on_failure == "stop"      ? OnFailure::stop
+                 : on_failure == "replace" ? OnFailure::replace
+                                           : OnFailure::continue_campaign;
   return out;
 }
 

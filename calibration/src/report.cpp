@@ -282,6 +282,18 @@ std::string failures_section(const ReportInput& in) {
   out += "Failed runs are dropped from the fits.\n\n" + table_head({"run", "seed", "reason"});
   for (const RunOutcome& f : in.summary.failures)
     out += row({std::to_string(f.id.value), std::to_string(f.seed), cell(f.reason)});
+  if (in.summary.replacements.empty()) {
+    out += "\nThe fits proceed with the remaining runs (on_failure continue).\n";
+    return out + "\n";
+  }
+  out += "\nThe design is completed (on_failure replace): each failed design run is replaced by "
+         "a run with its seed halfway to the centre of its region, at most " +
+         std::to_string(kMaxReplacements) + " times, and the fits use the replacements.\n\n" +
+         table_head({"round", "failed run", "replacement", "attempt", "outcome"});
+  for (const Replacement& r : in.summary.replacements)
+    out += row({std::to_string(r.round), std::to_string(r.failed.value),
+                std::to_string(r.replacement.value), std::to_string(r.attempt),
+                r.done ? "done" : "failed"});
   return out + "\n";
 }
 

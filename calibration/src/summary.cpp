@@ -67,6 +67,14 @@ std::string Summary::report(const std::vector<TargetSpec>& targets) const {
       out += "  run " + std::to_string(f.id.value) + " (seed " + std::to_string(f.seed) +
              "): " + f.reason + "\n";
   }
+  if (!replacements.empty()) {
+    out += "design completed (on_failure replace): each failed design run replaced by a run "
+           "halfway to its region's centre:\n";
+    for (const Replacement& r : replacements)
+      out += "  round " + std::to_string(r.round) + ": run " + std::to_string(r.failed.value) +
+             " -> run " + std::to_string(r.replacement.value) + " (attempt " +
+             std::to_string(r.attempt) + ", " + (r.done ? "done" : "failed") + ")\n";
+  }
   for (const Round& r : rounds) {
     out += "round " + std::to_string(r.round) + ": " + r.design + ", " + std::to_string(r.planned) +
            " runs planned, fit on " + std::to_string(r.fitted) + " (R^2";
@@ -126,6 +134,13 @@ json Summary::to_json() const {
                           {"reason", f.reason},
                           {"reused", f.reused},
                           {"parameters", f.parameters}});
+  json replacements_j = json::array();
+  for (const Replacement& r : replacements)
+    replacements_j.push_back({{"round", r.round},
+                              {"failed", r.failed.value},
+                              {"replacement", r.replacement.value},
+                              {"attempt", r.attempt},
+                              {"done", r.done}});
   json rounds_j = json::array();
   for (const Round& r : rounds) {
     json surrogates_j = json::array();
@@ -174,6 +189,7 @@ json Summary::to_json() const {
           {"reused", reused},
           {"failed", failed},
           {"failures", failures_j},
+          {"replacements", replacements_j},
           {"rounds", rounds_j},
           {"best_round", best ? json(rounds[*best].round) : json(nullptr)},
           {"verified_error", e ? json(*e) : json(nullptr)},

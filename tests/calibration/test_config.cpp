@@ -163,7 +163,7 @@ TEST_CASE("Bad campaign files are refused with file, JSON path and allowed range
   rejects(j, "/refine/rounds: value 99 out of range; allowed: [0, 50]");
   j = seed_campaign();
   j["on_failure"] = "retry";
-  rejects(j, "/on_failure: \"retry\" is not one of: continue, stop");
+  rejects(j, "/on_failure: \"retry\" is not one of: continue, stop, replace");
   j = seed_campaign();
   j["seed"] = -1;
   rejects(j, "/seed: value -1 out of range");

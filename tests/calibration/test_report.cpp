@@ -68,8 +68,9 @@ TEST_CASE("The calibration report has every section and its plots", "[calibratio
                      Catch::Contains("(parity_bulk_density.svg)") &&
                      Catch::Contains("(ec_curve.svg)"));
   CHECK_THAT(md, Catch::Contains("| validation | 3 |"));
-  // A | in a reason does not break the table.
+  // A | in a reason does not break the table; the report says what was done about the failure.
   CHECK_THAT(md, Catch::Contains("particles escaped \\| through the lid"));
+  CHECK_THAT(md, Catch::Contains("The fits proceed with the remaining runs (on_failure continue)"));
   CHECK_THAT(md, Catch::Contains("demcal calibrate --material lactose"));
   CHECK_THAT(md, Catch::Contains("out/lactose.calibrated.json"));
   // One row per round in the rounds table.
@@ -86,6 +87,31 @@ TEST_CASE("The calibration report has every section and its plots", "[calibratio
                          Catch::Contains("class=\"tolerance\""));
   CHECK_THAT(read_text(out + "/ec_curve.svg"),
              Catch::Contains(">measured<") && Catch::Contains(">blade height z [mm]<"));
+}
+
+TEST_CASE("With on_failure replace the report lists each failed run's replacement",
+          "[calibration][report]") {
+  TempDir dir;
+  const std::string path = dir.file("s.sqlite");
+  const CampaignFile f = parse_campaign(seed_campaign(1.0, 3), "cfg.json", SimulatorRegistry());
+  const Campaign campaign = make_campaign(f);
+  db::Store store(path);
+  ReportInput in;
+  in.title = "replaced";
+  in.summary = campaign.run(store);
+  in.summary.failures.push_back(
+      {db::RunId{9}, {}, 1, db::RunStatus::failed, "blow-up: particles escaped", false});
+  in.summary.replacements.push_back({db::RunId{9}, db::RunId{14}, 0, 1, true});
+  describe_campaign(in, f.options, *f.simulator);
+  const std::string out = dir.file("report");
+  write_calibration_report(out, in);
+  const std::string md = read_text(out + "/report.md");
+  INFO(md);
+  CHECK_THAT(md, Catch::Contains("The design is completed (on_failure replace)"));
+  CHECK_THAT(md, Catch::Contains("| round | failed run | replacement | attempt | outcome |"));
+  CHECK_THAT(md, Catch::Contains("| 0 | 9 | 14 | 1 | done |"));
+  CHECK_THAT(in.summary.report(f.options.targets),
+             Catch::Contains("  round 0: run 9 -> run 14 (attempt 1, done)"));
 }
 
 TEST_CASE("Without a measured curve there is no E_c(z) plot", "[calibration][report]") {

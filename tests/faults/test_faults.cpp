@@ -434,4 +434,25 @@ TEST_CASE("Runs that blow up mid-campaign are stored as failed with their reason
   CHECK(few.rc == 1);
   CHECK_THAT(few.out, Catch::Contains("the 9 done runs (3 failed runs dropped) cannot support the "
                                       "surrogate"));
+  // With on_failure replace the design is completed instead: each failed corner is replaced by a
+  // run halfway to the centre (e 0.5, mu_pp 0.75: outside the failing region), the fit uses 12
+  // runs, and the output says so. A rerun plans the same replacements and finds
+  // them in the store.
+  c["on_failure"] = "replace";
+  c["name"] = "replaced";
+  write_text(cfg, c.dump());
+  const std::string replaced_store = dir.file("replace.sqlite");
+  const std::vector<std::string> args = run_args(cfg, replaced_store);
+  const auto done = run_demcal(args);
+  INFO(done.out << done.err);
+  REQUIRE(done.rc <= 1);
+  CHECK_THAT(done.out, Catch::Contains("design completed (on_failure replace)"));
+  CHECK_THAT(done.out, Catch::Contains("(attempt 1, done)"));
+  REQUIRE(std::regex_search(done.out, m, fit_on));
+  CHECK(m[1].str() == "12");
+  const auto before = counts(replaced_store);
+  const auto again = run_demcal(args);
+  CHECK(again.rc == done.rc);
+  CHECK(counts(replaced_store) == before);
+  CHECK_THAT(again.out, Catch::Contains("0 computed"));
 }

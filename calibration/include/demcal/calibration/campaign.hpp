@@ -69,7 +69,15 @@ struct TargetSpec {
 enum class OnFailure {
   continue_campaign, ///< failed runs are dropped from the fits and reported
   stop,              ///< the first failed run stops the campaign (status failed)
+  /// The design is completed: a failed design or refinement run is replaced by a run with the
+  /// same seed at the point halfway to the centre of its region (the box centre in round 0, the
+  /// trust region's centre later), where a blow-up at an extreme corner of the parameter space
+  /// is less likely, up to kMaxReplacements times per point. The fits use the replacements; the
+  /// failed runs stay stored and reported. Verification runs are not replaced.
+  replace,
 };
+/// How often one design point is moved towards the centre before it is given up.
+constexpr int kMaxReplacements = 2;
 const char* to_string(OnFailure f);
 
 /// Which runs a refinement round fits.
@@ -169,6 +177,15 @@ struct RunOutcome {
   bool reused = false; ///< served from the store rather than computed by this call
 };
 
+/// A failed run and the run planned in its place (OnFailure::replace).
+struct Replacement {
+  db::RunId failed;
+  db::RunId replacement;
+  int round = 0;
+  int attempt = 1;   ///< 1: halfway to the centre; 2: a quarter of the way out, ...
+  bool done = false; ///< the replacement succeeded (else it fails in turn, or is given up)
+};
+
 /// One fit - optimise - verify cycle.
 struct Round {
   int round = 0;
@@ -213,6 +230,7 @@ struct Summary {
   std::size_t reused = 0;           ///< served from the store
   std::size_t failed = 0;           ///< failed runs (computed or stored)
   std::vector<RunOutcome> failures; ///< every failed run, with its reason
+  std::vector<Replacement> replacements; ///< OnFailure::replace: what replaced each failed run
   std::vector<Round> rounds;
   /// The round whose verified error is smallest (the calibration to use); empty when no
   /// verification succeeded.
