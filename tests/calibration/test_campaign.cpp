@@ -103,6 +103,17 @@ db::RunSpec plan_spec(const CampaignFile& f, const Campaign& c, Eigen::Index row
   return run;
 }
 
+/// Claims `run` for another campaign ("other") in `store`, as a second process sharing the
+/// store would; returns the run's id.
+db::RunId claim_in_other_campaign(db::Store& store, const CampaignFile& f, const db::RunSpec& run) {
+  const db::CampaignSpec spec{.name = "other",
+                              .design = "ff",
+                              .factors = f.options.space.to_json(),
+                              .fidelity = "exact",
+                              .config = {{"purpose", "shares a run"}}};
+  return store.begin_run(run, store.open_campaign(spec)).id;
+}
+
 /// A simulator that behaves as the analytic one (same configuration, so the same stored runs)
 /// but throws from its n-th run, like a simulator whose input files vanish mid-campaign.
 class ThrowingSimulator final : public Simulator {
@@ -537,13 +548,7 @@ TEST_CASE("A run another live process is computing is waited for, not computed t
   std::promise<db::RunId> claimed;
   std::thread finisher([&] {
     db::Store other(path);
-    db::CampaignSpec spec;
-    spec.name = "other";
-    spec.design = "ff";
-    spec.factors = f.options.space.to_json();
-    spec.fidelity = "exact";
-    spec.config = {{"purpose", "shares a run"}};
-    const db::RunId run = other.begin_run(shared, other.open_campaign(spec)).id;
+    const db::RunId run = claim_in_other_campaign(other, f, shared);
     claimed.set_value(run);
     std::this_thread::sleep_for(std::chrono::milliseconds(700));
     Parameters p;
@@ -589,13 +594,7 @@ TEST_CASE("A shared run whose process died while the campaign waited for it is c
   db::RunId id;
   {
     db::Store other(path);
-    db::CampaignSpec spec;
-    spec.name = "other";
-    spec.design = "ff";
-    spec.factors = f.options.space.to_json();
-    spec.fidelity = "exact";
-    spec.config = {{"purpose", "shares a run"}};
-    id = other.begin_run(shared, other.open_campaign(spec)).id;
+    id = claim_in_other_campaign(other, f, shared);
   }
   Summary s;
   {

@@ -16,8 +16,9 @@
 # is classified by what the store shows right after it. When a campaign finishes before N kills,
 # the next one (another seed, in the same store) takes the rest. Then the DEM part: `demcal
 # calibrate --material P_32 --fidelity micro` killed DEMCAL_FAULT_DEM_KILLS times (default 3; 0
-# skips it; about 15 minutes on 2 cores), each start after it committed a run, at a random time
-# of the next.
+# skips it; about 15 minutes on 2 cores): every other start after it committed a run, at a random
+# time of the next, the others 0.2-8 s after they started (opening the store, marking interrupted
+# runs, planning, the first runs).
 #
 # Environment: DEMCAL (the executable; default build/bin/demcal), DEMCAL_FAULT_SEED (the random
 # seed; default: the time), DEMCAL_FAULT_DEM_KILLS, DEMCAL_FAULT_JOBS (runs at a time; default 2),
@@ -235,14 +236,21 @@ if [ "$dem_kills" -gt 0 ]; then
       2>"$work/err.txt" &
     pid=$!
     if [ "$k" -lt "$dem_kills" ]; then
-      # A micro FT4 run takes a minute or more: each start first commits a run of its own, then
-      # is killed at a random time of the next one (or of the fit, when it falls there).
-      before=$(q "$dstore" "SELECT count(*) FROM runs WHERE status = 'done'" 2>/dev/null || echo 0)
-      while kill -0 "$pid" 2>/dev/null &&
-        [ "$(q "$dstore" "SELECT count(*) FROM runs WHERE status = 'done'" 2>/dev/null || echo 0)" -le "$before" ]; do
-        sleep 1
-      done
-      random_sleep 1000 40000
+      if [ $((k % 2)) -eq 0 ]; then
+        # A micro FT4 run takes a minute or more: every other start first commits a run of its
+        # own, then is killed at a random time of the next one (or of the fit), so that the
+        # campaign moves on however many kills are asked for.
+        before=$(q "$dstore" "SELECT count(*) FROM runs WHERE status = 'done'" 2>/dev/null || echo 0)
+        while kill -0 "$pid" 2>/dev/null &&
+          [ "$(q "$dstore" "SELECT count(*) FROM runs WHERE status = 'done'" 2>/dev/null || echo 0)" -le "$before" ]; do
+          sleep 1
+        done
+        random_sleep 1000 40000
+      else
+        # The others die early: while the store is opened, interrupted runs are marked, the
+        # plan is recorded, or the first runs start.
+        random_sleep 200 8000
+      fi
       if kill -9 "$pid" 2>/dev/null; then
         wait "$pid" 2>/dev/null || true
         k=$((k + 1))

@@ -56,6 +56,16 @@ json slow_campaign(double sleep_s, const std::string& trace, const std::string& 
   return c;
 }
 
+/// Writes a.json and b.json to `dir`: two slow campaigns with the same factors, design and seed
+/// (so the same 12 design runs) and other targets (other optima), tracing into `trace`.
+void write_sharing_campaigns(const TempDir& dir, double sleep_s, const std::string& trace) {
+  json a = slow_campaign(sleep_s, trace, "campaign-a");
+  json b = slow_campaign(sleep_s, trace, "campaign-b");
+  b["targets"][0]["measured"] = b["targets"][0]["measured"].get<double>() * 0.98;
+  write_text(dir.file("a.json"), a.dump());
+  write_text(dir.file("b.json"), b.dump());
+}
+
 /// PRAGMA integrity_check through a connection of its own, read-only.
 std::string integrity(const std::string& path) {
   sqlite3* raw = nullptr;
@@ -219,12 +229,7 @@ TEST_CASE("Two campaigns sharing runs on one store compute each shared run once"
   TempDir dir;
   const std::string store = dir.file("s.sqlite");
   const std::string trace = dir.file("trace.txt");
-  // Same factors, design and seed, other targets: the same 12 design runs, other optima.
-  json a = slow_campaign(0.1, trace, "campaign-a");
-  json b = slow_campaign(0.1, trace, "campaign-b");
-  b["targets"][0]["measured"] = b["targets"][0]["measured"].get<double>() * 0.98;
-  write_text(dir.file("a.json"), a.dump());
-  write_text(dir.file("b.json"), b.dump());
+  write_sharing_campaigns(dir, 0.1, trace);
   const pid_t pa =
       spawn_demcal(run_args(dir.file("a.json"), store), dir.file("oa"), dir.file("ea"));
   REQUIRE(wait_for_done(store, 1));
@@ -258,11 +263,7 @@ TEST_CASE("A campaign killed and restarted while another computes runs they shar
   TempDir dir;
   const std::string store = dir.file("s.sqlite");
   const std::string trace = dir.file("trace.txt");
-  json a = slow_campaign(0.2, trace, "campaign-a");
-  json b = slow_campaign(0.2, trace, "campaign-b");
-  b["targets"][0]["measured"] = b["targets"][0]["measured"].get<double>() * 0.98;
-  write_text(dir.file("a.json"), a.dump());
-  write_text(dir.file("b.json"), b.dump());
+  write_sharing_campaigns(dir, 0.2, trace);
   const pid_t pa =
       spawn_demcal(run_args(dir.file("a.json"), store, "1"), dir.file("oa"), dir.file("ea"));
   REQUIRE(wait_for_done(store, 1));
