@@ -198,13 +198,14 @@ CampaignComparison compare_campaign(const db::Store& store, db::CampaignId id,
   // One calibration per round (linked to the round's first surrogate); the best has the smallest
   // verified error.
   std::map<int, db::CalibrationRecord> calibration_of;
-  for (const db::CalibrationRecord& c : store.calibrations(id))
+  for (const db::CalibrationRecord& c : store.calibrations(id)) {
+    // Every calibration of a campaign links the same dataset (Options::dataset).
+    if (c.dataset && !out.data) out.data = store.dataset(*c.dataset);
     if (c.surrogate) {
       const auto it = round_of_surrogate.find(c.surrogate->value);
       if (it != round_of_surrogate.end()) calibration_of[it->second] = c;
     }
-  for (const db::CalibrationRecord& c : store.calibrations(id))
-    if (c.dataset && !out.data) out.data = store.dataset(*c.dataset);
+  }
   if (out.data && out.data->content.contains("provenance") &&
       out.data->content["provenance"].is_array())
     for (const json& line : out.data->content["provenance"])
