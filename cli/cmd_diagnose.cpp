@@ -1,15 +1,18 @@
 // demcal diagnose --data FILE|DIR [--material M | --calibration ID] [--parameters M=FILE]
-//   [--holdout SPEC] [--fidelity F] [--jobs N] [--db FILE] [--out DIR] [--replicas N]
-//   [--input-samples N] [--u-num F]: where the sim-to-real gap lies (diagnosis/diagnose.hpp,
-//   docs/diagnosis.md). Parsing, wiring and printing only.
+//   [--holdout SPEC] [--fidelity F] [--jobs N] [--executor local|mpi] [--db FILE] [--out DIR]
+//   [--replicas N] [--input-samples N] [--u-num F]: where the sim-to-real gap lies
+//   (diagnosis/diagnose.hpp, docs/diagnosis.md; --executor mpi: docs/cluster.md). Parsing,
+//   wiring and printing only.
 #if defined(DEMCAL_HAVE_EXPERIMENTS) && defined(DEMCAL_HAVE_DIAGNOSIS)
 #include <cstdio>
 #include <string>
 
 #include "commands.hpp"
+#include "demcal/calibration/parallelism.hpp"
 #include "demcal/db/store.hpp"
 #include "demcal/diagnosis/diagnose.hpp"
 #include "demcal/util/error.hpp"
+#include "execution.hpp"
 #include "registry.hpp"
 
 namespace demcal::cli {
@@ -18,7 +21,8 @@ namespace {
 
 const char* kUsage =
     "diagnose --data FILE|DIR [--material M | --calibration ID] [--parameters M=FILE,...] "
-    "[--holdout SPEC] [--fidelity quick] [--jobs N] [--db FILE] [--out DIR] [--replicas N] "
+    "[--holdout SPEC] [--fidelity quick] [--jobs N] [--executor local|mpi] [--db FILE] "
+    "[--out DIR] [--replicas N] "
     "[--input-samples N] [--u-num FRACTION] [--stroke MM]";
 
 } // namespace
@@ -31,7 +35,7 @@ int cmd_diagnose(Args& args) {
   const auto parameters = args.value("--parameters");
   o.holdout = args.value("--holdout", "");
   o.fidelity = args.value("--fidelity", o.fidelity);
-  o.jobs = static_cast<int>(args.integer("--jobs", 1, 1, 1024));
+  const ExecutionArgs exec_args = read_execution_args(args);
   o.db = args.value("--db", db::kDefaultStorePath);
   o.out = args.value("--out", "diagnosis");
   o.replicas = static_cast<int>(args.integer("--replicas", o.replicas, 1, 50));
@@ -75,8 +79,25 @@ int cmd_diagnose(Args& args) {
       throw InputError("option --stroke: \"" + *stroke + "\" is not a number of mm");
     }
   }
+  // Before any thread starts (execution.hpp); the worker ranks of an MPI job only serve runs:
+  // rank 0 checks the input and reports.
+  Execution exec(exec_args, "demcal diagnose");
+  if (!exec.primary()) {
+    // The predictions run one thread each (the FT4 threads nothing below its one-thread size).
+    calibration::RunShape shape;
+    shape.runs = 1u << 20;
+    return exec.serve_described(
+        simulator_registry(),
+        calibration::choose_parallelism(calibration::usable_cores(), shape, exec_args.jobs));
+  }
+  o.jobs = exec_args.jobs.value_or(1);
   // Everything checkable is checked before the first simulation (exit status 2).
   diagnosis::validate(o);
+  o.executors = exec.executors();
+  std::fprintf(stderr, "demcal diagnose: %s\n",
+               exec.describe_executors(std::to_string(o.jobs) + " run" + (o.jobs == 1 ? "" : "s") +
+                                       " at a time in this process")
+                   .c_str());
   const diagnosis::DiagnoseResult r =
       diagnosis::diagnose(o, simulator_registry(), [](const diagnosis::DiagnoseProgress& p) {
         std::fprintf(stderr, "demcal diagnose: %s\n", p.message.c_str());

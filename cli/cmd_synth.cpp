@@ -1,28 +1,32 @@
 // demcal synth --truth TRUTH.json --out DATASET.json|DIR [--fidelity F] [--seed N] [--threads N]
-//   [--source TEXT] [--update DATA_DIR]: the truth generator (experiments/synth.hpp,
-//   docs/truth.md).
+//   [--jobs N] [--executor local|mpi] [--source TEXT] [--update DATA_DIR]: the truth generator
+//   (experiments/synth.hpp, docs/truth.md; --executor mpi: docs/cluster.md).
 // demcal effects: the effect library's table (experiments/effects.hpp, docs/effects.md).
 // Parsing, wiring and printing only.
 #ifdef DEMCAL_HAVE_EXPERIMENTS
+#include <algorithm>
 #include <cstdio>
 #include <string>
 
 #include "commands.hpp"
+#include "demcal/calibration/parallelism.hpp"
 #include "demcal/experiments/effects.hpp"
 #include "demcal/experiments/ft4_parameters.hpp"
 #include "demcal/experiments/mixer.hpp"
 #include "demcal/experiments/synth.hpp"
 #include "demcal/util/error.hpp"
 #include "demcal/util/format.hpp"
+#include "execution.hpp"
 #include "progress.hpp"
+#include "registry.hpp"
 
 namespace demcal::cli {
 
 namespace {
 
 const char* kUsage = "synth --truth TRUTH.json --out DATASET.json|DIR [--fidelity "
-                     "micro|quick|standard|paper] [--seed N] [--threads N] [--source TEXT] "
-                     "[--update DATA_DIR]";
+                     "micro|quick|standard|paper] [--seed N] [--threads N] [--jobs N] "
+                     "[--executor local|mpi] [--source TEXT] [--update DATA_DIR]";
 
 } // namespace
 
@@ -34,7 +38,20 @@ int cmd_synth(Args& args) {
   const auto update = args.value("--update");
   const long long seed = args.integer("--seed", -1, -1, (1LL << 53));
   const long long threads = args.integer("--threads", 1, 1, 256);
+  const ExecutionArgs exec_args = read_execution_args(args);
   args.finish();
+  // Before any thread starts (execution.hpp); the worker ranks of an MPI job only serve runs:
+  // rank 0 reads the truth and writes the dataset.
+  Execution exec(exec_args, "demcal synth");
+  if (!exec.primary()) {
+    calibration::ParallelChoice choice;
+    choice.cores = calibration::usable_cores();
+    choice.threads_per_run = static_cast<int>(threads);
+    choice.jobs = exec_args.jobs.value_or(
+        std::max(1, static_cast<int>(choice.cores) / static_cast<int>(threads)));
+    choice.reason = "--threads per simulation, the cores left over as simulations at a time";
+    return exec.serve_described(simulator_registry(), choice);
+  }
   if (!truth_file || !out)
     throw InputError(std::string("synth needs --truth TRUTH.json and --out DATASET.json|DIR; "
                                  "usage: ") +
@@ -49,10 +66,18 @@ int cmd_synth(Args& args) {
   if (fidelity) o.fidelity = *fidelity;
   if (seed >= 0) o.seed = static_cast<std::uint64_t>(seed);
   o.threads = static_cast<int>(threads);
+  o.jobs = exec_args.jobs.value_or(1);
+  o.executors = exec.executors();
   if (source) o.source = *source;
   std::printf("truth %s: %zu powders, %zu mixing experiments, fidelity %s\n", truth.name.c_str(),
               truth.powders.size(), truth.mixing.size(),
               (fidelity ? *fidelity : truth.fidelity).c_str());
+  std::fprintf(stderr, "demcal synth: %s\n",
+               exec.describe_executors(std::to_string(o.jobs) + " simulation" +
+                                       (o.jobs == 1 ? "" : "s") + " at a time x " +
+                                       std::to_string(o.threads) + " thread" +
+                                       (o.threads == 1 ? "" : "s") + " in this process")
+                   .c_str());
   std::fflush(stdout);
   const experiments::SynthDataset d =
       experiments::synthesize(truth, o, [](const experiments::SynthProgress& p) {

@@ -25,14 +25,15 @@ const Command kCommands[] = {
      cmd_export},
     {"synth",
      "synthetic lab data from a truth model: synth --truth TRUTH.json --out DATASET.json|DIR "
-     "[--fidelity F] [--seed N]",
+     "[--fidelity F] [--seed N] [--threads N] [--jobs N] [--executor local|mpi]",
      cmd_synth},
     {"effects", "list the effect library (unmodelled effects): effects [--markdown]", cmd_effects},
 #endif
 #if defined(DEMCAL_HAVE_EXPERIMENTS) && defined(DEMCAL_HAVE_DIAGNOSIS)
     {"diagnose",
      "where the sim-to-real gap lies: diagnose --data FILE|DIR [--material M | --calibration ID] "
-     "[--holdout SPEC] [--fidelity quick] [--jobs N] [--db FILE] [--out DIR]",
+     "[--holdout SPEC] [--fidelity quick] [--jobs N] [--executor local|mpi] [--db FILE] "
+     "[--out DIR]",
      cmd_diagnose},
 #endif
     {"design", "print a DOE plan: design --design KIND --factors FILE.json", cmd_design},

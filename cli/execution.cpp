@@ -24,8 +24,9 @@ namespace demcal::cli {
 
 #ifdef DEMCAL_HAVE_CLUSTER
 struct Execution::Mpi {
-  // Declared in this order so that the executor (which stops the workers) goes first.
+  // Declared in this order so that the executor and the pool (which stop the workers) go first.
   cluster::MpiSession session;
+  std::unique_ptr<cluster::MpiPool> pool; // diagnose, synth
   std::unique_ptr<cluster::MpiExecutor> executor;
 };
 #else
@@ -250,6 +251,40 @@ PreparedCampaign Execution::finish(PreparedCampaign prepared,
   (void)progress;
 #endif
   return prepared;
+}
+
+int Execution::serve_described(const calibration::SimulatorRegistry& registry,
+                               const calibration::ParallelChoice& choice) {
+#ifdef DEMCAL_HAVE_CLUSTER
+  DEMCAL_ASSERT(mpi_ && !mpi_->session.primary(), "serve_described() is for the worker ranks");
+  cluster::serve_described_runs(mpi_->session, registry, choice);
+  return 0;
+#else
+  (void)registry;
+  (void)choice;
+  DEMCAL_ASSERT(false, "serve_described() without MPI");
+#endif
+}
+
+calibration::ExecutorFactory Execution::executors() {
+#ifdef DEMCAL_HAVE_CLUSTER
+  if (!mpi_) return {};
+  DEMCAL_ASSERT(mpi_->session.primary(), "executors() is for rank 0");
+  if (!mpi_->pool) mpi_->pool = std::make_unique<cluster::MpiPool>(mpi_->session, "");
+  cluster::MpiPool* pool = mpi_->pool.get();
+  return [pool](const calibration::SimulatorSource* own) -> std::unique_ptr<calibration::Executor> {
+    return std::make_unique<cluster::MpiExecutor>(*pool, own);
+  };
+#else
+  return {};
+#endif
+}
+
+std::string Execution::describe_executors(const std::string& local) const {
+#ifdef DEMCAL_HAVE_CLUSTER
+  if (mpi_ && mpi_->pool) return "executor: mpi, " + mpi_->pool->describe();
+#endif
+  return "executor: local, " + local;
 }
 
 std::string Execution::describe(const PreparedCampaign& prepared) const {

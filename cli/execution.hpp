@@ -83,6 +83,25 @@ public:
   /// One line for the report: where the runs go and why.
   std::string describe(const PreparedCampaign& prepared) const;
 
+  // Commands that compute the runs of several simulators (diagnose, synth) plug in so:
+  //   Execution exec(read_execution_args(args), "demcal diagnose");
+  //   ... parse and validate (rank 0 and the workers alike) ...
+  //   if (!exec.primary()) return exec.serve_described(registry, choice); // worker ranks
+  //   options.executors = exec.executors();  // rank 0 / local; stderr: exec.describe_executors()
+
+  /// Worker ranks: serves the runs of the simulators rank 0 describes, built with `registry`,
+  /// `choice.jobs` at a time, until rank 0 stops. Returns this rank's exit status (0); prints
+  /// nothing.
+  int serve_described(const calibration::SimulatorRegistry& registry,
+                      const calibration::ParallelChoice& choice);
+  /// Rank 0 or local: under MPI, collects the worker ranks (InputError when one failed to set up)
+  /// and returns the factory of executors over them, one pool shared by all; for the local
+  /// executor an empty factory (the command's own threads, --jobs).
+  calibration::ExecutorFactory executors();
+  /// One line: "executor: mpi, <the pool>" or "executor: local, <local>" (the command's words
+  /// for its own threads).
+  std::string describe_executors(const std::string& local) const;
+
 private:
   // The MPI session and rank 0's executor (execution.cpp): defined only where demcal was built
   // with cluster/, so this header needs neither MPI nor cluster/.

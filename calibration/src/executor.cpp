@@ -1,6 +1,7 @@
 #include "demcal/calibration/executor.hpp"
 
 #include <chrono>
+#include <map>
 #include <utility>
 
 #include "demcal/util/error.hpp"
@@ -9,7 +10,34 @@ namespace demcal::calibration {
 
 Executor::~Executor() = default;
 
-LocalExecutor::LocalExecutor(const Simulator& simulator, int threads) : simulator_(simulator) {
+std::vector<RunCompletion> run_tasks(Executor& executor, const std::vector<RunTask>& tasks,
+                                     const std::function<void(const RunCompletion&)>& done) {
+  std::map<std::size_t, std::size_t> index; // task handle -> position in `tasks`
+  for (std::size_t i = 0; i < tasks.size(); ++i)
+    DEMCAL_ASSERT(index.emplace(tasks[i].task, i).second, "two tasks with the same handle");
+  std::vector<RunCompletion> out(tasks.size());
+  std::size_t next = 0, in_flight = 0;
+  const auto slots = static_cast<std::size_t>(executor.slots());
+  while (next < tasks.size() || in_flight > 0) {
+    while (next < tasks.size() && in_flight < slots) {
+      executor.submit(tasks[next++]);
+      ++in_flight;
+    }
+    RunCompletion c = executor.wait();
+    --in_flight;
+    const auto it = index.find(c.task);
+    DEMCAL_ASSERT(it != index.end(), "a completion for a task that was not submitted");
+    if (done) done(c);
+    out[it->second] = std::move(c);
+  }
+  return out;
+}
+
+LocalExecutor::LocalExecutor(const Simulator& simulator, int threads) : LocalExecutor(threads) {
+  simulator_ = &simulator;
+}
+
+LocalExecutor::LocalExecutor(int threads) {
   DEMCAL_ASSERT(threads >= 1, "a local executor needs at least one thread");
   for (int i = 0; i < threads; ++i)
     threads_.emplace_back([this] { work(); });
@@ -70,7 +98,9 @@ void LocalExecutor::work() {
     d.task = t.task;
     const auto start = Clock::now();
     try {
-      d.result = simulator_.run(t.parameters, t.seed);
+      const Simulator* sim = t.simulator ? t.simulator->simulator : simulator_;
+      DEMCAL_ASSERT(sim != nullptr, "a run without a simulator on an executor without one");
+      d.result = sim->run(t.parameters, t.seed);
       if (d.result.wall_time_s <= 0.0)
         d.result.wall_time_s = std::chrono::duration<double>(Clock::now() - start).count();
     } catch (...) {

@@ -11,15 +11,16 @@
 
 #include "demcal/db/hash.hpp"
 #include "demcal/util/error.hpp"
+#include "demcal/util/json_input.hpp"
 #include "wire.hpp"
 
 namespace demcal::cluster {
 
 namespace {
 
-// Message tags. A hello goes from each worker to rank 0 once; tasks and the stop message from rank
-// 0 to a worker; results from a worker to rank 0.
-constexpr int kHello = 1, kTask = 2, kResult = 3, kStop = 4;
+// Message tags. A hello goes from each worker to rank 0 once; simulator definitions, tasks and the
+// stop message from rank 0 to a worker; results from a worker to rank 0.
+constexpr int kHello = 1, kTask = 2, kResult = 3, kStop = 4, kDefine = 5;
 
 // What travels in place of a result when Simulator::run threw.
 enum class ErrorKind : std::uint8_t { none = 0, input = 1, invariant = 2, other = 3 };
@@ -221,15 +222,14 @@ void MpiSession::release_workers() noexcept {
   }
 }
 
-// ---- MpiExecutor (rank 0) -----------------------------------------------------------------------
+// ---- MpiPool and MpiExecutor (rank 0)
+// ------------------------------------------------------------
 
-MpiExecutor::MpiExecutor(MpiSession& session, const calibration::Simulator& simulator)
-    : session_(session) {
+MpiPool::MpiPool(MpiSession& session, const std::string& own_identity) : session_(session) {
   DEMCAL_ASSERT(session.primary(), "the MPI executor runs on rank 0");
   if (session.size() < 2)
     throw InputError("--executor mpi needs at least 2 MPI ranks (rank 0 owns the store, the others "
                      "run simulations); this job has 1: start it with mpirun -np K or srun");
-  const std::string identity = simulator_identity(simulator);
   std::string problem;
   bool input = true;
   for (int r = 1; r < session.size(); ++r) {
@@ -254,11 +254,13 @@ MpiExecutor::MpiExecutor(MpiSession& session, const calibration::Simulator& simu
     w.threads_per_run = in.get<std::int32_t>();
     w.cores = in.get<std::uint32_t>();
     in.finish();
-    if (theirs != identity && problem.empty())
-      problem = rank_label(r, w.host) + " built another " + simulator.kind() +
-                " simulator than rank 0 (identity " + theirs.substr(0, 12) + " against " +
-                identity.substr(0, 12) +
-                "): every rank must read the same input files and the same demcal version";
+    if (theirs != own_identity && problem.empty())
+      problem =
+          own_identity.empty() || theirs.empty()
+              ? rank_label(r, w.host) + " runs another demcal command than rank 0"
+              : rank_label(r, w.host) + " built another simulator than rank 0 (identity " +
+                    theirs.substr(0, 12) + " against " + own_identity.substr(0, 12) +
+                    "): every rank must read the same input files and the same demcal version";
     workers_.push_back(w);
   }
   if (!problem.empty()) {
@@ -271,17 +273,18 @@ MpiExecutor::MpiExecutor(MpiSession& session, const calibration::Simulator& simu
     throw std::runtime_error(problem);
   }
   in_flight_.assign(workers_.size(), 0);
+  told_.assign(workers_.size(), {});
   for (const WorkerInfo& w : workers_)
     slots_ += w.slots;
 }
 
-MpiExecutor::~MpiExecutor() {
+MpiPool::~MpiPool() {
   try {
     for (const WorkerInfo& w : workers_)
       send(wire::Writer(), w.rank, kStop);
     // The runs in flight finish on their ranks (a simulation cannot be cancelled); their results
     // are received so that no worker blocks on a send to a rank that stopped listening.
-    while (!task_worker_.empty())
+    while (busy())
       (void)wait();
   } catch (...) {
     MPI_Abort(MPI_COMM_WORLD, 3);
@@ -289,7 +292,7 @@ MpiExecutor::~MpiExecutor() {
   session_.mark_released();
 }
 
-std::string MpiExecutor::describe() const {
+std::string MpiPool::describe() const {
   std::vector<std::string> hosts;
   for (const WorkerInfo& w : workers_)
     if (std::find(hosts.begin(), hosts.end(), w.host) == hosts.end()) hosts.push_back(w.host);
@@ -299,14 +302,28 @@ std::string MpiExecutor::describe() const {
                   " runs at a time (";
   for (std::size_t i = 0; i < workers_.size(); ++i) {
     const WorkerInfo& w = workers_[i];
-    s += (i ? "; " : "") + rank_label(w.rank, w.host) + ": " + std::to_string(w.slots) + " x " +
+    if (i > 0) s += "; ";
+    s += rank_label(w.rank, w.host) + ": " + std::to_string(w.slots) + " x " +
          std::to_string(w.threads_per_run) + " thread" + (w.threads_per_run == 1 ? "" : "s") +
          " of " + std::to_string(w.cores) + " cores";
   }
   return s + ")";
 }
 
-void MpiExecutor::submit(calibration::RunTask task) {
+std::uint32_t MpiPool::index_of(const calibration::SimulatorSource& simulator) {
+  DEMCAL_ASSERT(simulator.simulator != nullptr, "a simulator source without its simulator");
+  DEMCAL_ASSERT(simulator.source.is_object(), "a simulator source that is not a JSON object");
+  const std::string identity = simulator_identity(*simulator.simulator);
+  const auto [it, added] =
+      index_.emplace(identity, static_cast<std::uint32_t>(identities_.size() + 1));
+  if (added) {
+    identities_.push_back(identity);
+    sources_.push_back(simulator.source.dump());
+  }
+  return it->second;
+}
+
+void MpiPool::submit(std::uint32_t simulator, const calibration::RunTask& task) {
   // The worker with the most free slots (the lowest rank among equals): where a run goes never
   // changes its result, only how evenly the ranks are loaded.
   std::size_t best = workers_.size();
@@ -320,7 +337,22 @@ void MpiExecutor::submit(calibration::RunTask task) {
   }
   DEMCAL_ASSERT(best < workers_.size(), "a run submitted with every worker slot busy");
   DEMCAL_ASSERT(task_worker_.count(task.task) == 0, "a task submitted twice");
+  DEMCAL_ASSERT(simulator <= identities_.size(), "a run of a simulator the pool does not know");
+  const int rank = workers_[best].rank;
+  if (simulator > 0) {
+    std::vector<bool>& told = told_[best];
+    if (told.size() < simulator) told.resize(simulator, false);
+    if (!told[simulator - 1]) {
+      wire::Writer d;
+      d.put(simulator);
+      d.put(identities_[simulator - 1]);
+      d.put(sources_[simulator - 1]);
+      send(d, rank, kDefine);
+      told[simulator - 1] = true;
+    }
+  }
   wire::Writer w;
+  w.put(simulator);
   w.put(static_cast<std::uint64_t>(task.task));
   w.put(task.seed);
   w.put(static_cast<std::uint64_t>(task.parameters.size()));
@@ -328,13 +360,13 @@ void MpiExecutor::submit(calibration::RunTask task) {
     w.put(name);
     w.put(v);
   }
-  send(w, workers_[best].rank, kTask);
+  send(w, rank, kTask);
   ++in_flight_[best];
-  task_worker_[task.task] = workers_[best].rank;
+  task_worker_[task.task] = rank;
 }
 
-calibration::RunCompletion MpiExecutor::wait() {
-  DEMCAL_ASSERT(!task_worker_.empty(), "waiting for a run with none in flight");
+calibration::RunCompletion MpiPool::wait() {
+  DEMCAL_ASSERT(busy(), "waiting for a run with none in flight");
   const MPI_Status st = wait_for(MPI_ANY_SOURCE, kResult);
   const std::vector<unsigned char> bytes = receive(st);
   const WorkerInfo& from = workers_.at(static_cast<std::size_t>(st.MPI_SOURCE - 1));
@@ -348,30 +380,91 @@ calibration::RunCompletion MpiExecutor::wait() {
   return c;
 }
 
+MpiExecutor::MpiExecutor(MpiSession& session, const calibration::Simulator& simulator)
+    : owned_(std::make_unique<MpiPool>(session, simulator_identity(simulator))),
+      pool_(owned_.get()), workers_own_(true) {}
+
+MpiExecutor::MpiExecutor(MpiPool& pool, const calibration::SimulatorSource* own)
+    : pool_(&pool), own_(own) {}
+
+MpiExecutor::~MpiExecutor() {
+  if (owned_) return; // the pool's destruction waits for the runs in flight
+  try {
+    // A shared pool: this executor's runs in flight are received before it goes (their
+    // completions would otherwise reach the next batch's executor), and dropped, as a local
+    // executor drops them.
+    for (; in_flight_ > 0; --in_flight_)
+      (void)pool_->wait();
+  } catch (...) {
+    MPI_Abort(MPI_COMM_WORLD, 3);
+  }
+}
+
+void MpiExecutor::submit(calibration::RunTask task) {
+  std::uint32_t simulator = 0;
+  if (task.simulator)
+    simulator = pool_->index_of(*task.simulator);
+  else if (!workers_own_) {
+    DEMCAL_ASSERT(own_ != nullptr, "a run without a simulator on an executor without one");
+    simulator = pool_->index_of(*own_);
+  }
+  pool_->submit(simulator, task);
+  ++in_flight_;
+}
+
+calibration::RunCompletion MpiExecutor::wait() {
+  DEMCAL_ASSERT(in_flight_ > 0, "waiting for a run with none in flight");
+  calibration::RunCompletion c = pool_->wait();
+  --in_flight_;
+  return c;
+}
+
 // ---- worker ranks -------------------------------------------------------------------------------
 
-void serve_runs(MpiSession& session, const calibration::Simulator& simulator,
-                const calibration::ParallelChoice& choice) {
-  DEMCAL_ASSERT(!session.primary(), "rank 0 does not serve runs");
-  {
-    wire::Writer hello;
-    hello.put(session.host());
-    hello.put(static_cast<std::uint8_t>(1));
-    hello.put(simulator_identity(simulator));
-    hello.put(static_cast<std::int32_t>(choice.jobs));
-    hello.put(static_cast<std::int32_t>(choice.threads_per_run));
-    hello.put(static_cast<std::uint32_t>(choice.cores));
-    send(hello, 0, kHello);
-  }
-  calibration::LocalExecutor pool(simulator, choice.jobs);
+namespace {
+
+// A simulator a worker knows: built (`simulator`), or the reason it could not be.
+struct KnownSimulator {
+  std::unique_ptr<calibration::Simulator> built;
+  calibration::SimulatorSource source;
+  std::string error;
+};
+
+void hello_ready(MpiSession& session, const std::string& identity,
+                 const calibration::ParallelChoice& choice) {
+  wire::Writer hello;
+  hello.put(session.host());
+  hello.put(static_cast<std::uint8_t>(1));
+  hello.put(identity);
+  hello.put(static_cast<std::int32_t>(choice.jobs));
+  hello.put(static_cast<std::int32_t>(choice.threads_per_run));
+  hello.put(static_cast<std::uint32_t>(choice.cores));
+  send(hello, 0, kHello);
+}
+
+// The worker's loop: `own` (may be null) is simulator number 0; `registry` (may be null) builds
+// the described ones.
+void serve(MpiSession& session, const calibration::Simulator* own,
+           const calibration::SimulatorRegistry* registry,
+           const calibration::ParallelChoice& choice) {
+  const std::string where = rank_label(session.rank(), session.host());
+  std::map<std::uint32_t, KnownSimulator> known;
+  if (own) known[0].source.simulator = own;
+  calibration::LocalExecutor pool(choice.jobs);
   int in_flight = 0;
   bool stopping = false;
   Backoff backoff;
+  auto send_completion = [](const calibration::RunCompletion& c) {
+    wire::Writer out;
+    put_completion(out, c);
+    send(out, 0, kResult);
+  };
   for (;;) {
     bool active = false;
     MPI_Status st;
-    // Tasks and the stop message come from rank 0 in the order it sent them (MPI keeps the order
-    // between two ranks), so a stop is never overtaken by a task sent before it.
+    // Definitions, tasks and the stop message come from rank 0 in the order it sent them (MPI
+    // keeps the order between two ranks), so a stop is never overtaken by a task sent before it,
+    // nor a task by its simulator's definition.
     while (!stopping && probe(0, MPI_ANY_TAG, &st)) {
       active = true;
       const std::vector<unsigned char> bytes = receive(st);
@@ -379,8 +472,32 @@ void serve_runs(MpiSession& session, const calibration::Simulator& simulator,
         stopping = true;
         break;
       }
-      DEMCAL_ASSERT(st.MPI_TAG == kTask, "an unexpected message from rank 0");
       wire::Reader in(bytes);
+      if (st.MPI_TAG == kDefine) {
+        const auto number = in.get<std::uint32_t>();
+        const std::string identity = in.get_string();
+        const std::string text = in.get_string();
+        in.finish();
+        DEMCAL_ASSERT(registry != nullptr && number > 0, "a simulator described to a worker that "
+                                                         "serves its own");
+        KnownSimulator& k = known[number];
+        try {
+          k.source.source = nlohmann::json::parse(text);
+          k.built = registry->make(JsonNode(k.source.source, "the simulator rank 0 sent"));
+          k.source.simulator = k.built.get();
+          const std::string mine = simulator_identity(*k.built);
+          if (mine != identity)
+            k.error = where + " built another " + k.built->kind() + " simulator than rank 0 from " +
+                      "its description (identity " + mine.substr(0, 12) + " against " +
+                      identity.substr(0, 12) +
+                      "): every rank must read the same input files and the same demcal version";
+        } catch (const std::exception& e) {
+          k.error = where + ": cannot build the simulator rank 0 described: " + e.what();
+        }
+        continue;
+      }
+      DEMCAL_ASSERT(st.MPI_TAG == kTask, "an unexpected message from rank 0");
+      const auto number = in.get<std::uint32_t>();
       calibration::RunTask t;
       t.task = static_cast<std::size_t>(in.get<std::uint64_t>());
       t.seed = in.get<std::int64_t>();
@@ -389,14 +506,23 @@ void serve_runs(MpiSession& session, const calibration::Simulator& simulator,
         t.parameters[std::move(name)] = in.get<double>();
       }
       in.finish();
+      const auto k = known.find(number);
+      DEMCAL_ASSERT(k != known.end(), "a run of a simulator rank 0 did not describe");
+      if (!k->second.error.empty()) {
+        // Answered at once: a simulator this rank cannot build computes nothing.
+        calibration::RunCompletion c;
+        c.task = t.task;
+        c.error = std::make_exception_ptr(InputError(k->second.error));
+        send_completion(c);
+        continue;
+      }
+      t.simulator = &k->second.source;
       pool.submit(std::move(t));
       ++in_flight;
     }
     while (auto done = pool.try_wait()) {
       active = true;
-      wire::Writer out;
-      put_completion(out, *done);
-      send(out, 0, kResult);
+      send_completion(*done);
       --in_flight;
     }
     if (stopping && in_flight == 0) break;
@@ -406,6 +532,22 @@ void serve_runs(MpiSession& session, const calibration::Simulator& simulator,
       backoff.pause();
   }
   session.mark_finished();
+}
+
+} // namespace
+
+void serve_runs(MpiSession& session, const calibration::Simulator& simulator,
+                const calibration::ParallelChoice& choice) {
+  DEMCAL_ASSERT(!session.primary(), "rank 0 does not serve runs");
+  hello_ready(session, simulator_identity(simulator), choice);
+  serve(session, &simulator, nullptr, choice);
+}
+
+void serve_described_runs(MpiSession& session, const calibration::SimulatorRegistry& registry,
+                          const calibration::ParallelChoice& choice) {
+  DEMCAL_ASSERT(!session.primary(), "rank 0 does not serve runs");
+  hello_ready(session, "", choice);
+  serve(session, nullptr, &registry, choice);
 }
 
 void decline(MpiSession& session, bool input_error, const std::string& message) {

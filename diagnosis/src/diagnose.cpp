@@ -310,8 +310,13 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       s.refine = o.refine;
       s.tolerance_percent = o.tolerance_percent;
       const nlohmann::json doc = experiments::ft4_campaign_document(mf, meas, s);
-      const calibration::CampaignFile file =
+      calibration::CampaignFile file =
           calibration::parse_campaign(doc, "diagnose: calibrate " + name, registry);
+      const calibration::SimulatorSource source{file.simulator.get(),
+                                                file.options.simulator_source};
+      std::unique_ptr<calibration::Executor> executor;
+      if (o.executors) executor = o.executors(&source);
+      file.options.executor = executor.get();
       const calibration::Campaign campaign = calibration::make_campaign(file, o.jobs);
       const calibration::Summary sum = campaign.run(store);
       const calibration::Round* best = sum.best_round();
@@ -336,23 +341,35 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   cs.fidelity = o.fidelity;
   cs.config = {{"diagnose", o.data}, {"fidelity", o.fidelity}};
   const db::CampaignId diag = store.open_campaign(cs);
+  // A batch of one simulator's runs on the executor the options give (MPI worker ranks), else on
+  // o.jobs threads here.
+  auto evaluate = [&](const calibration::Simulator& sim, const nlohmann::json& source,
+                      const std::vector<calibration::BatchRun>& batch) {
+    const calibration::SimulatorSource described{&sim, source};
+    std::unique_ptr<calibration::Executor> executor;
+    if (o.executors) executor = o.executors(&described);
+    return calibration::evaluate_batch(sim, store, diag, batch, o.jobs, {}, executor.get());
+  };
   std::map<std::string, std::vector<double>> predicted; // observation id -> replica values
   // One FT4 condition with a parameter set at the given seeds; each done run's E_T, bulk density
   // (at 100 mm/s) and E_f segments go to `sink` by observation id.
   auto predict_ft4 = [&](const Ft4Condition& c, const Ft4Parameters& set,
                          const std::vector<std::int64_t>& seeds, const std::string& role,
                          std::map<std::string, std::vector<double>>& sink) {
-    experiments::Ft4Options fo;
-    fo.preset = o.fidelity;
-    fo.tip_speed = c.tip_speed * 1e-3;
-    fo.stroke = o.stroke_mm * 1e-3;
-    fo.threads = 1;
-    const experiments::Ft4Simulator sim(fo, set);
+    // Built from its "simulator" object, the parameter set inline: the description an MPI
+    // worker rank builds the same simulator from.
+    const nlohmann::json source = {{"kind", "ft4"},
+                                   {"material", c.material},
+                                   {"params", experiments::to_json(set)},
+                                   {"fidelity", o.fidelity},
+                                   {"tip_speed_mm_s", c.tip_speed},
+                                   {"stroke_mm", o.stroke_mm},
+                                   {"threads", 1}};
+    const auto sim = registry.make(JsonNode(source, "diagnose: FT4 " + c.material));
     std::vector<calibration::BatchRun> batch;
     for (std::int64_t seed : seeds)
       batch.push_back({{}, seed, role});
-    for (const calibration::BatchOutcome& b :
-         calibration::evaluate_batch(sim, store, diag, batch, o.jobs)) {
+    for (const calibration::BatchOutcome& b : evaluate(*sim, source, batch)) {
       runs.push_back(b.id);
       if (b.status != db::RunStatus::done) continue;
       sink[ft4_energy_id(c.material, c.tip_speed)].push_back(b.scalars.at("E_T"));
@@ -448,18 +465,20 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
           stops.push_back(s.time_s);
         j["stops_s"] = stops;
         for (const experiments::MixingPowder& p : x->powders) {
+          // Written beside the outputs for the report, and inline for the simulator (an MPI
+          // worker rank builds it from this object).
           const std::string file =
               (fs::path(o.out) / "parameters" / (p.material + ".json")).string();
           experiments::save_parameters(cal[p.material].parameters, file);
-          j["materials"][p.material] = {{"params", file}};
+          j["materials"][p.material] = {
+              {"params", experiments::to_json(cal[p.material].parameters)}};
         }
         const auto sim = kind->make(JsonNode(j, "diagnose mixer"));
         std::vector<calibration::BatchRun> batch;
         for (int k = 0; k < o.replicas; ++k)
           batch.push_back({{}, k + 1, "prediction"});
         say("predicting mixing " + x->name);
-        for (const calibration::BatchOutcome& b :
-             calibration::evaluate_batch(*sim, store, diag, batch, o.jobs)) {
+        for (const calibration::BatchOutcome& b : evaluate(*sim, j, batch)) {
           runs.push_back(b.id);
           if (b.status != db::RunStatus::done) continue;
           for (const Observation& ob : m.obs) {

@@ -117,7 +117,10 @@ std::unique_ptr<calibration::Simulator> Ft4Simulator::from_json(const JsonNode& 
   }
   Ft4Parameters base;
   if (node.has("params")) {
-    base = load_parameters(node.string("params"));
+    // A parameter file, or its content inline (what diagnose and synth send to MPI worker ranks,
+    // so that a run's description needs no file of its own).
+    base = node.child("params").raw().is_object() ? parameters_from_json(node.child("params"))
+                                                  : load_parameters(node.string("params"));
     if (node.has("material")) base.material = node.string("material");
   } else {
     base = load_material(node.string("material")).defaults;

@@ -172,7 +172,10 @@ std::unique_ptr<calibration::Simulator> MixerSimulator::from_json(const JsonNode
       m.allow_keys({"params"});
       if (!m.has("params")) continue;
       try {
-        Ft4Parameters p = load_parameters(m.string("params"));
+        // A parameter file, or its content inline (ft4_simulator.cpp).
+        Ft4Parameters p = m.child("params").raw().is_object()
+                              ? parameters_from_json(m.child("params"))
+                              : load_parameters(m.string("params"));
         p.material = item.key();
         bases[item.key()] = std::move(p);
       } catch (const InputError& e) {

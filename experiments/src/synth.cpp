@@ -3,16 +3,20 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <filesystem>
 #include <map>
 #include <numbers>
 #include <stdexcept>
 
+#include "demcal/calibration/executor.hpp"
 #include "demcal/engine/scenario.hpp"
 #include "demcal/experiments/effects.hpp"
 #include "demcal/experiments/ft4.hpp"
+#include "demcal/experiments/ft4_simulator.hpp"
 #include "demcal/experiments/materials.hpp"
 #include "demcal/experiments/mixer.hpp"
+#include "demcal/experiments/mixer_simulator.hpp"
 #include "demcal/experiments/mixing_setup.hpp"
 #include "demcal/util/error.hpp"
 #include "demcal/util/format.hpp"
@@ -66,19 +70,18 @@ private:
   bool has_spare_ = false;
 };
 
-/// E_c at `depth` [mm] by linear interpolation of the stroke's samples.
-double ec_at(const std::vector<Ft4Sample>& curve, double depth) {
+/// E_c at `depth` [mm] by linear interpolation of the stroke's samples (depth [mm], E_c [mJ]).
+double ec_at(const calibration::Curve& curve, double depth) {
   if (curve.empty()) return 0.0;
-  if (depth <= curve.front().depth_mm) return curve.front().Ec_mJ;
+  if (depth <= curve.front().first) return curve.front().second;
   for (std::size_t i = 1; i < curve.size(); ++i)
-    if (curve[i].depth_mm >= depth) {
-      const Ft4Sample& a = curve[i - 1];
-      const Ft4Sample& b = curve[i];
-      const double w =
-          b.depth_mm > a.depth_mm ? (depth - a.depth_mm) / (b.depth_mm - a.depth_mm) : 1.0;
-      return a.Ec_mJ + w * (b.Ec_mJ - a.Ec_mJ);
+    if (curve[i].first >= depth) {
+      const auto& [za, ea] = curve[i - 1];
+      const auto& [zb, eb] = curve[i];
+      const double w = zb > za ? (depth - za) / (zb - za) : 1.0;
+      return ea + w * (eb - ea);
     }
-  return curve.back().Ec_mJ;
+  return curve.back().second;
 }
 
 /// v rounded to `decimals` places, as the nearest double to the decimal (v * 10^d rounded, then
@@ -250,6 +253,37 @@ nlohmann::ordered_json material_document(const MaterialFile& mf, const MaterialM
 
 } // namespace
 
+namespace {
+
+/// The part of the truth's effects that acts on `target` (an effect of the mixer alone changes
+/// nothing in an FT4 bed, and the simulators refuse effects that do not act on them).
+nlohmann::json effects_for(const EffectSet& effects, EffectTarget target) {
+  EffectSet acting;
+  for (const EffectSpec& e : effects)
+    if (effect_acts_on(e.name, target)) acting.push_back(e);
+  return to_json(acting);
+}
+
+/// The "concentration@<t>s/p<k>" response of the mixer simulator (mixer_simulator.hpp).
+std::string concentration_response(double t, std::size_t point) {
+  std::string s = "concentration@";
+  s += fmt_g(t, 6);
+  s += "s/p";
+  s += std::to_string(point);
+  return s;
+}
+
+/// One simulation of the truth: the simulator (built from its "simulator" object, which an MPI
+/// worker rank builds again) and its seed.
+struct Simulation {
+  std::string what;
+  std::unique_ptr<calibration::Simulator> simulator;
+  calibration::SimulatorSource source;
+  std::int64_t seed = 0;
+};
+
+} // namespace
+
 SynthDataset synthesize(const Truth& truth, const SynthOptions& options,
                         const std::function<void(const SynthProgress&)>& progress) {
   const Clock::time_point start = Clock::now();
@@ -261,17 +295,89 @@ SynthDataset synthesize(const Truth& truth, const SynthOptions& options,
   Normal noise(seed);
   SynthDataset out;
 
-  const int per_powder = truth.ft4 ? static_cast<int>(truth.tip_speeds_mm_s.size()) +
-                                         (truth.simulate_repeats ? truth.repeats - 1 : 0)
-                                   : 0;
-  const int count =
-      per_powder * static_cast<int>(truth.powders.size()) + static_cast<int>(truth.mixing.size());
-  int index = 0;
-  std::uint64_t k = 0; // simulation counter: the seeds follow the order of the simulations
-  auto report = [&](const std::string& what) {
-    if (progress) progress({what, index, count, seconds_since(start)});
+  // 1. Every simulation, in the order their seeds are drawn: per powder one FT4 bed per tip speed
+  // (one per repeat at the first speed with simulate_repeats), then one mixer per experiment.
+  // Each is a run of the registered ft4 or mixer simulator with the truth's effects fixed, so
+  // that any executor computes them: threads here (--jobs) or the worker ranks of an MPI job.
+  std::deque<Simulation> sims; // stable addresses: tasks point at their sources
+  std::uint64_t k = 0;
+  auto add = [&](std::string what, nlohmann::json src) {
+    Simulation& sim = sims.emplace_back();
+    sim.what = std::move(what);
+    const JsonNode node(src, "synth: " + sim.what);
+    sim.simulator =
+        src.at("kind") == "ft4" ? Ft4Simulator::from_json(node) : MixerSimulator::from_json(node);
+    sim.source = {sim.simulator.get(), std::move(src)};
+    sim.seed = static_cast<std::int64_t>(synth_simulation_seed(seed, k++));
   };
+  auto simulated_beds = [&](std::size_t s) {
+    return s == 0 && truth.simulate_repeats ? truth.repeats : 1;
+  };
+  if (truth.ft4)
+    for (const TruthPowder& p : truth.powders)
+      for (std::size_t s = 0; s < truth.tip_speeds_mm_s.size(); ++s) {
+        const double v = truth.tip_speeds_mm_s[s];
+        const int simulated = simulated_beds(s);
+        for (int b = 0; b < simulated; ++b)
+          add("FT4 " + p.material + " at " + fmt_g(v, 4) + " mm/s" +
+                  (simulated > 1 ? " (bed " + std::to_string(b + 1) + ")" : ""),
+              {{"kind", "ft4"},
+               {"material", p.material},
+               {"params", to_json(p.parameters)},
+               {"fidelity", fidelity},
+               {"tip_speed_mm_s", v},
+               {"stroke_mm", truth.stroke_mm},
+               {"effects", effects_for(truth.effects, EffectTarget::ft4)},
+               {"threads", options.threads}});
+      }
+  std::vector<MixingRun> mixing_runs; // the colorimeter model of each experiment's powders
+  for (const TruthMixing& tm : truth.mixing) {
+    const MixingExperiment& x = tm.described;
+    std::map<std::string, Ft4Parameters> sets;
+    nlohmann::json materials = nlohmann::json::object();
+    for (const TruthPowder& p : truth.powders) {
+      sets[p.material] = p.parameters;
+      if (std::any_of(x.powders.begin(), x.powders.end(),
+                      [&](const MixingPowder& q) { return q.material == p.material; }))
+        materials[p.material] = {{"params", to_json(p.parameters)}};
+    }
+    try {
+      mixing_runs.push_back(mixing_run(x, sets, fidelity, tm.stops));
+    } catch (const InputError& e) {
+      throw InputError(truth.file + ": /mixing: " + e.what());
+    }
+    add("mixer " + x.name, {{"kind", "mixer"},
+                            {"experiment", x.file},
+                            {"fidelity", fidelity},
+                            {"stops_s", tm.stops},
+                            {"materials", materials},
+                            {"effects", effects_for(truth.effects, EffectTarget::mixer)},
+                            {"threads", options.threads}});
+  }
 
+  // 2. The simulations, on the executor.
+  std::vector<calibration::RunTask> tasks;
+  for (const Simulation& sim : sims)
+    tasks.push_back({tasks.size(), {}, sim.seed, &sim.source});
+  std::unique_ptr<calibration::Executor> executor;
+  if (options.executors) executor = options.executors(nullptr);
+  if (!executor) executor = std::make_unique<calibration::LocalExecutor>(std::max(1, options.jobs));
+  const int count = static_cast<int>(sims.size());
+  int finished = 0;
+  const std::vector<calibration::RunCompletion> done =
+      calibration::run_tasks(*executor, tasks, [&](const calibration::RunCompletion& c) {
+        if (progress) progress({sims[c.task].what, finished, count, seconds_since(start)});
+        ++finished;
+      });
+  executor.reset();
+  for (std::size_t i = 0; i < done.size(); ++i) {
+    if (done[i].error) std::rethrow_exception(done[i].error);
+    if (done[i].result.status != calibration::SimulationResult::Status::done)
+      throw std::runtime_error("synth: " + sims[i].what + " failed: " + done[i].result.reason);
+  }
+
+  // 3. The measurements, with the noise drawn in the order of the simulations.
+  std::size_t next = 0;
   if (truth.ft4)
     for (const TruthPowder& p : truth.powders) {
       const MaterialFile mf = load_material(p.material);
@@ -281,43 +387,31 @@ SynthDataset synthesize(const Truth& truth, const SynthOptions& options,
       for (std::size_t s = 0; s < truth.tip_speeds_mm_s.size(); ++s) {
         const double v = truth.tip_speeds_mm_s[s];
         const int beds = s == 0 ? truth.repeats : 1;
-        const int simulated = s == 0 && truth.simulate_repeats ? truth.repeats : 1;
-        std::vector<Ft4Result> results;
-        for (int b = 0; b < simulated; ++b) {
-          const std::string what = "FT4 " + p.material + " at " + fmt_g(v, 4) + " mm/s" +
-                                   (simulated > 1 ? " (bed " + std::to_string(b + 1) + ")" : "");
-          report(what);
-          Ft4Options o;
-          o.preset = fidelity;
-          o.tip_speed = v * 1e-3;
-          o.stroke = truth.stroke_mm * 1e-3;
-          o.effects = truth.effects;
-          o.seed = synth_simulation_seed(seed, k++);
-          o.threads = options.threads;
-          const Clock::time_point t0 = Clock::now();
-          Ft4Result r = run_ft4(o, p.parameters);
-          if (!r.ok || r.tests.empty())
-            throw std::runtime_error("synth: " + what + " failed: " + r.reason);
-          out.log.push_back(what + ": E_T " + fmt_g(r.tests.back().E_T_mJ, 6) + " mJ, bulk " +
-                            fmt_g(r.bulk_density, 6) + " kg/m^3, " + fmt_g(seconds_since(t0), 4) +
-                            " s wall");
-          if (s == 0) bulk.push_back(r.bulk_density);
-          results.push_back(std::move(r));
-          ++index;
+        const int simulated = simulated_beds(s);
+        std::vector<const calibration::SimulationResult*> results;
+        for (int b = 0; b < simulated; ++b, ++next) {
+          const calibration::SimulationResult& r = done[next].result;
+          const double bulk_density = r.scalars.at("bulk_density");
+          out.log.push_back(sims[next].what + ": E_T " + fmt_g(r.scalars.at("E_T"), 6) +
+                            " mJ, bulk " + fmt_g(bulk_density, 6) + " kg/m^3, " +
+                            fmt_g(r.wall_time_s, 4) + " s wall");
+          if (s == 0) bulk.push_back(bulk_density);
+          results.push_back(&r);
         }
         std::vector<std::size_t> first_entries;
         for (int b = 0; b < beds; ++b) {
-          const Ft4Test& t =
-              results[static_cast<std::size_t>(std::min(b, simulated - 1))].tests.back();
+          const calibration::SimulationResult& r =
+              *results[static_cast<std::size_t>(std::min(b, simulated - 1))];
+          const calibration::Curve& curve = r.curves.at("E_c");
           const double factor = 1.0 + 0.01 * truth.noise.ft4_cv_percent * noise();
           Ft4BfeResult e;
           e.test = ++test;
           e.tip_speed_mm_s = v;
           e.repeat = b + 1;
-          e.E_T_mJ = round_to(t.E_T_mJ * factor, 1);
+          e.E_T_mJ = round_to(r.scalars.at("E_T") * factor, 1);
           for (double z = truth.curve_step_mm; z <= truth.stroke_mm + 1e-9;
                z += truth.curve_step_mm)
-            e.Ec_curve.emplace_back(round_to(z, 2), round_to(ec_at(t.curve, z) * factor, 1));
+            e.Ec_curve.emplace_back(round_to(z, 2), round_to(ec_at(curve, z) * factor, 1));
           e.source = source;
           if (s == 0) first_entries.push_back(m.ft4_bfe.size());
           m.ft4_bfe.push_back(std::move(e));
@@ -346,54 +440,33 @@ SynthDataset synthesize(const Truth& truth, const SynthOptions& options,
       out.materials.push_back(material_document(mf, m, source));
     }
 
-  for (const TruthMixing& tm : truth.mixing) {
+  for (std::size_t e = 0; e < truth.mixing.size(); ++e, ++next) {
+    const TruthMixing& tm = truth.mixing[e];
     const MixingExperiment& x = tm.described;
-    const std::string what = "mixer " + x.name;
-    report(what);
-    std::map<std::string, Ft4Parameters> sets;
-    for (const TruthPowder& p : truth.powders)
-      sets[p.material] = p.parameters;
-    MixingRun run;
-    try {
-      run = mixing_run(x, sets, fidelity, tm.stops);
-    } catch (const InputError& e) {
-      throw InputError(truth.file + ": /mixing: " + e.what());
-    }
-    MixerOptions& o = run.options;
-    const MixerPowder& pa = run.a;
-    const MixerPowder& pb = run.b;
-    o.effects = truth.effects;
-    o.seed = synth_simulation_seed(seed, k++);
-    o.threads = options.threads;
-    const Clock::time_point t0 = Clock::now();
-    const MixerResult r = run_mixer(o, pa, pb);
-    if (!r.ok) throw std::runtime_error("synth: " + what + " failed: " + r.reason);
-    out.log.push_back(what + ": fill level " + fmt_g(r.fill_level_percent, 4) + " %, " +
-                      std::to_string(r.stops.size()) + " stops, " + fmt_g(seconds_since(t0), 4) +
+    const calibration::SimulationResult& r = done[next].result;
+    const double fill_level = r.scalars.at("fill_level");
+    out.log.push_back(sims[next].what + ": fill level " + fmt_g(fill_level, 4) + " %, " +
+                      std::to_string(tm.stops.size()) + " stops, " + fmt_g(r.wall_time_s, 4) +
                       " s wall");
-    ++index;
     // The colorimeter model of the run (the effects may change it), re-applied to the scoop
     // concentration with its scatter.
-    MixerOptions measured = o;
-    Ft4Parameters qa = pa.parameters, qb = pb.parameters;
+    const MixingRun& run = mixing_runs[e];
+    MixerOptions measured = run.options;
+    Ft4Parameters qa = run.a.parameters, qb = run.b.parameters;
     apply_effects(truth.effects, measured, qa, qb);
-    const ColourModel colours{pa.colour, pb.colour, measured.colour_mixing,
+    const ColourModel colours{run.a.colour, run.b.colour, measured.colour_mixing,
                               measured.colour_exponent};
     std::vector<MixingStop> stops;
-    for (const MixerStop& s : r.stops) {
-      const bool wanted = std::any_of(tm.stops.begin(), tm.stops.end(),
-                                      [&](double t) { return std::abs(t - s.t_s) < 1e-9; });
-      if (!wanted) continue;
+    for (double t : tm.stops) {
       MixingStop ms;
-      ms.time_s = s.t_s;
+      ms.time_s = t;
       ms.source = source;
-      for (std::size_t i = 0; i < s.samples.size(); ++i) {
-        const ScoopSample& sc = s.samples[i];
-        // An empty scoop (a coarse preset's sparse surface) reads as the mean fill.
-        const double c0 = std::isfinite(sc.concentration) ? sc.concentration : 0.5;
-        const double c = std::clamp(c0 + truth.noise.scoop_sd * noise(), 0.0, 1.0);
+      for (std::size_t i = 1;; ++i) {
+        const auto c0 = r.scalars.find(concentration_response(t, i));
+        if (c0 == r.scalars.end()) break;
+        const double c = std::clamp(c0->second + truth.noise.scoop_sd * noise(), 0.0, 1.0);
         const Lab lab = mixed_colour(colours, c);
-        ms.readings.push_back({static_cast<int>(i + 1),
+        ms.readings.push_back({static_cast<int>(i),
                                round_to(lab.L + truth.noise.colour_sd * noise(), 2),
                                round_to(lab.a + truth.noise.colour_sd * noise(), 2),
                                round_to(lab.b + truth.noise.colour_sd * noise(), 2)});
@@ -403,7 +476,7 @@ SynthDataset synthesize(const Truth& truth, const SynthOptions& options,
     nlohmann::ordered_json doc = load_ordered_json(x.file);
     doc["source"] = source;
     doc["fill_level_percent"] = {
-        {"value", round_to(r.fill_level_percent + truth.noise.fill_level_sd_percent * noise(), 1)},
+        {"value", round_to(fill_level + truth.noise.fill_level_sd_percent * noise(), 1)},
         {"source", source}};
     doc["stops"] = stops_to_json(stops);
     out.mixing.push_back(std::move(doc));

@@ -116,3 +116,34 @@ TEST_CASE("The local executor returns every run and what a run threw", "[calibra
   CHECK(errors == 1);
   CHECK_FALSE(executor.try_wait().has_value());
 }
+
+TEST_CASE("run_tasks returns each run of its own simulator in the order of the tasks",
+          "[calibration][executor]") {
+  // Two analytic simulators that differ in their noise: the same point and seed give different
+  // values, so a run computed on the wrong simulator shows.
+  const calibration::SimulatorRegistry registry;
+  const nlohmann::json a_source = testing::seed_simulator(0.3, 1.0);
+  const nlohmann::json b_source = testing::seed_simulator(3.0, 10.0);
+  const auto a = registry.make(JsonNode(a_source, "a"));
+  const auto b = registry.make(JsonNode(b_source, "b"));
+  const calibration::SimulatorSource sa{a.get(), a_source}, sb{b.get(), b_source};
+  const calibration::Parameters truth = testing::seed_truth();
+  std::vector<calibration::RunTask> tasks;
+  for (std::size_t t = 0; t < 7; ++t)
+    tasks.push_back({100 - t, truth, static_cast<std::int64_t>(t + 1), t % 2 ? &sb : &sa});
+  calibration::LocalExecutor executor(2); // no simulator of its own
+  std::vector<std::size_t> finished;
+  const auto done = calibration::run_tasks(
+      executor, tasks, [&](const calibration::RunCompletion& c) { finished.push_back(c.task); });
+  REQUIRE(done.size() == tasks.size());
+  CHECK(finished.size() == tasks.size());
+  for (std::size_t t = 0; t < tasks.size(); ++t) {
+    INFO("task " << t);
+    CHECK(done[t].task == tasks[t].task);
+    REQUIRE_FALSE(done[t].error);
+    const calibration::SimulationResult direct =
+        tasks[t].simulator->simulator->run(truth, tasks[t].seed);
+    CHECK(done[t].result.scalars == direct.scalars); // bit for bit
+  }
+  CHECK(done[0].result.scalars.at("E_T") != done[1].result.scalars.at("E_T"));
+}

@@ -307,3 +307,74 @@ TEST_CASE("The MPI executor refuses a job of one rank", "[cluster][mpi][integrat
   CHECK_THAT(err, Catch::Contains("needs at least 2 MPI ranks"));
   CHECK_FALSE(std::filesystem::exists(store));
 }
+
+TEST_CASE("synth and diagnose under mpirun give exactly the local executor's dataset and store",
+          "[cluster][mpi][integration]") {
+  // A truth with an effect, two powders, FT4 beds and a mixer, at the micro preset: every kind of
+  // simulation these commands describe to the worker ranks (ft4 and mixer, parameter sets inline).
+  TempDir dir;
+  const std::string truth = dir.file("truth.json");
+  write_text(truth, R"({
+    "format": "demcal-truth", "schema_version": 1, "name": "mpi_micro", "fidelity": "micro",
+    "seed": 5, "effects": {"rate_dependence": {"exponent": 0.6}},
+    "powders": {"P_5": {}, "W_6": {"parameters": {"mu_pp": 0.45}}},
+    "ft4": {"tip_speeds_mm_s": [100], "repeats": 2, "stroke_mm": 15},
+    "mixing": [{"experiment": "dry_P_5_W_6", "stops_s": [0, 0.5]}]
+  })");
+  const auto l = run_demcal({"synth", "--truth", truth, "--out", dir.file("local.json"), "--jobs",
+                             "2", "--executor", "local"});
+  INFO(l.out << l.err);
+  REQUIRE(l.rc == 0);
+  CHECK_THAT(l.err, Catch::Contains("executor: local, 2 simulations at a time"));
+  const auto m = run_mpi({"synth", "--truth", truth, "--out", dir.file("mpi.json"), "--jobs", "1",
+                          "--executor", "mpi"},
+                         dir);
+  INFO(m.out << m.err);
+  REQUIRE(m.rc == 0);
+  CHECK_THAT(m.err, Catch::Contains("executor: mpi, 2 worker ranks on 1 host"));
+  CHECK(occurrences(m.out, "dataset: 2 material and 1 mixing documents") == 1);
+  CHECK(read_text(dir.file("mpi.json")) == read_text(dir.file("local.json")));
+
+  // The calibrated sets are the materials' own (P_5's defaults; W_6's, whatever the truth's
+  // mu_pp): the parameter objects of the bundled material files.
+  std::vector<std::string> params;
+  for (const char* name : {"P_5", "W_6"}) {
+    const json material = json::parse(read_text(std::string(DEMCAL_SOURCE_DIR) +
+                                                "/experiments/data/materials/" + name + ".json"));
+    const std::string file = dir.file(std::string(name) + ".params.json");
+    write_text(file, material.at("dem_parameters").dump());
+    params.push_back(std::string(name) + "=" + file);
+  }
+  auto diagnose = [&](const std::string& tag, std::vector<std::string> more) {
+    std::vector<std::string> a = {"diagnose",
+                                  "--data",
+                                  dir.file("local.json"),
+                                  "--parameters",
+                                  params[0] + "," + params[1],
+                                  "--fidelity",
+                                  "micro",
+                                  "--stroke",
+                                  "15",
+                                  "--replicas",
+                                  "1",
+                                  "--db",
+                                  dir.file(tag + ".sqlite"),
+                                  "--out",
+                                  dir.file(tag)};
+    a.insert(a.end(), more.begin(), more.end());
+    return a;
+  };
+  const auto dl = run_demcal(diagnose("dlocal", {"--jobs", "2"}));
+  INFO(dl.out << dl.err);
+  REQUIRE(dl.rc == 0);
+  const auto dm = run_mpi(diagnose("dmpi", {"--executor", "mpi", "--jobs", "1"}), dir);
+  INFO(dm.out << dm.err);
+  REQUIRE(dm.rc == 0);
+  CHECK_THAT(dm.err, Catch::Contains("demcal diagnose: executor: mpi, 2 worker ranks on 1 host"));
+  check_same_results(dir.file("dlocal.sqlite"), dir.file("dmpi.sqlite"));
+  const json a = json::parse(read_text(dir.file("dlocal/diagnosis.json")));
+  const json b = json::parse(read_text(dir.file("dmpi/diagnosis.json")));
+  CHECK(a.at("groups") == b.at("groups"));
+  CHECK(a.at("runs").size() == 3); // two FT4 conditions and the mixer, one seed each
+  CHECK(a.at("runs") == b.at("runs"));
+}

@@ -15,7 +15,10 @@
 #include <cstdint>
 #include <deque>
 #include <exception>
+#include <functional>
+#include <memory>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <thread>
@@ -25,11 +28,22 @@
 
 namespace demcal::calibration {
 
+/// A simulator together with the "simulator" object a registry builds it from (SimulatorRegistry::
+/// make): what an executor computing runs in other processes sends them, so that each builds the
+/// same simulator (an MPI worker rank checks that its rebuild has the same identity).
+struct SimulatorSource {
+  const Simulator* simulator = nullptr;
+  nlohmann::json source;
+};
+
 /// One run handed to an executor; `task` is the caller's handle and comes back with the result.
 struct RunTask {
   std::size_t task = 0;
   Parameters parameters;
   std::int64_t seed = 0;
+  /// The simulator of this run, for executors that compute the runs of several simulators (the
+  /// truth generator's beds and mixers); null: the executor's own. Must outlive the run.
+  const SimulatorSource* simulator = nullptr;
 };
 
 /// A finished run: the simulator's result, or what Simulator::run threw (then `result` is empty).
@@ -59,12 +73,26 @@ public:
   virtual RunCompletion wait() = 0;
 };
 
+/// Makes the executor for the runs of commands that compute several simulators' runs (diagnose,
+/// synth): `own` is the simulator whose runs it computes when a task names none (null: every task
+/// names its own). A factory that returns null leaves the caller's local default in place.
+using ExecutorFactory = std::function<std::unique_ptr<Executor>(const SimulatorSource* own)>;
+
+/// Computes `tasks` on `executor`, at most its slots at a time, and returns their completions in
+/// the order of `tasks` (not of finishing); `done` is told of each as it finishes. An exception
+/// of Simulator::run is left in its completion, for the caller to handle; the tasks' `task`
+/// handles must be distinct.
+std::vector<RunCompletion> run_tasks(Executor& executor, const std::vector<RunTask>& tasks,
+                                     const std::function<void(const RunCompletion&)>& done = {});
+
 /// A fixed pool of threads in this process calling Simulator::run (which must be thread-safe).
 /// Destroying it lets the runs in flight finish (a simulation cannot be cancelled) and drops the
 /// submitted runs that have not started: nobody would commit them.
 class LocalExecutor final : public Executor {
 public:
   LocalExecutor(const Simulator& simulator, int threads);
+  /// Without a simulator of its own: every task names its simulator.
+  explicit LocalExecutor(int threads);
   ~LocalExecutor() override;
 
   std::string name() const override { return "local"; }
@@ -79,7 +107,7 @@ public:
 private:
   void work();
 
-  const Simulator& simulator_;
+  const Simulator* simulator_ = nullptr;
   std::mutex mutex_;
   std::condition_variable has_task_, has_done_;
   std::deque<RunTask> tasks_;

@@ -15,6 +15,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -69,24 +70,36 @@ struct WorkerInfo {
   unsigned cores = 1;      ///< the cores it may use
 };
 
-/// Rank 0's executor: the runs of the campaign go to the worker ranks, at most each worker's
-/// slots at a time. The constructor collects every worker's hello and throws InputError when a
-/// worker could not set up (its message, with its rank and host) or built a simulator whose
-/// identity (kind, fidelity, material, configuration) differs from rank 0's: the input files
-/// differ between hosts, and its results would be stored as another computation's. Destruction
-/// waits for the runs in flight (a simulation cannot be cancelled) and stops the workers.
-class MpiExecutor final : public calibration::Executor {
+/// Rank 0's side of the worker ranks: their hellos, the runs in flight on each, and the
+/// simulators each has been told of. The constructor collects every worker's hello and throws
+/// InputError when a worker could not set up (its message, with its rank and host) or, for
+/// workers that built their own simulator from the command line (serve_runs), built one whose
+/// identity (kind, fidelity, material, configuration) differs from `own_identity`: the input files
+/// differ between hosts, and its results would be stored as another computation's. An empty
+/// `own_identity`: the workers serve described simulators only (serve_described_runs), which
+/// rank 0 sends them, as each is first needed, as the "simulator" object they are built from.
+/// Destruction waits for the runs in flight (a simulation cannot be cancelled) and stops the
+/// workers.
+class MpiPool {
 public:
-  MpiExecutor(MpiSession& session, const calibration::Simulator& simulator);
-  ~MpiExecutor() override;
+  MpiPool(MpiSession& session, const std::string& own_identity);
+  ~MpiPool();
+  MpiPool(const MpiPool&) = delete;
+  MpiPool& operator=(const MpiPool&) = delete;
 
-  std::string name() const override { return "mpi"; }
-  std::string describe() const override;
-  int slots() const override { return slots_; }
-  void submit(calibration::RunTask task) override;
-  calibration::RunCompletion wait() override;
-
+  int slots() const { return slots_; }
+  /// "2 worker ranks on 1 host, 2 runs at a time (rank 1 on h: 1 x 1 thread of 2 cores; ...)".
+  std::string describe() const;
   const std::vector<WorkerInfo>& workers() const { return workers_; }
+  /// The number under which the workers know this simulator (its identity: two sources of one
+  /// computation share it); 0 is the workers' own simulator (serve_runs).
+  std::uint32_t index_of(const calibration::SimulatorSource& simulator);
+  /// Sends the run to the worker with the most free slots, telling it of the simulator first when
+  /// it has not been yet. `task.task` must not be in flight.
+  void submit(std::uint32_t simulator, const calibration::RunTask& task);
+  /// Blocks until a run in flight is finished.
+  calibration::RunCompletion wait();
+  bool busy() const { return !task_worker_.empty(); }
 
 private:
   MpiSession& session_;
@@ -94,6 +107,39 @@ private:
   std::vector<int> in_flight_;             // per worker (index rank - 1)
   std::map<std::size_t, int> task_worker_; // task -> rank
   int slots_ = 0;
+  std::map<std::string, std::uint32_t> index_; // identity -> simulator number
+  std::vector<std::string> identities_;        // simulator number - 1 -> identity
+  std::vector<std::string> sources_;           // simulator number - 1 -> its object, as text
+  std::vector<std::vector<bool>> told_;        // per worker: simulator number - 1 -> told
+};
+
+/// Rank 0's executor: the runs of the campaign go to the worker ranks, at most each worker's
+/// slots at a time.
+class MpiExecutor final : public calibration::Executor {
+public:
+  /// For workers that built `simulator` themselves from the same command line (serve_runs): owns
+  /// its MpiPool, built with the simulator's identity.
+  MpiExecutor(MpiSession& session, const calibration::Simulator& simulator);
+  /// On a shared pool of workers that serve described simulators: runs of tasks without a
+  /// simulator of their own are runs of `own` (null: every task names its simulator). Both must
+  /// outlive the executor. Destruction waits for this executor's runs in flight.
+  MpiExecutor(MpiPool& pool, const calibration::SimulatorSource* own);
+  ~MpiExecutor() override;
+
+  std::string name() const override { return "mpi"; }
+  std::string describe() const override { return pool_->describe(); }
+  int slots() const override { return pool_->slots(); }
+  void submit(calibration::RunTask task) override;
+  calibration::RunCompletion wait() override;
+
+  const std::vector<WorkerInfo>& workers() const { return pool_->workers(); }
+
+private:
+  std::unique_ptr<MpiPool> owned_;
+  MpiPool* pool_ = nullptr;
+  const calibration::SimulatorSource* own_ = nullptr;
+  bool workers_own_ = false; // tasks without a simulator run the workers' own (number 0)
+  std::size_t in_flight_ = 0;
 };
 
 /// Worker ranks (rank >= 1): announces the simulator's identity and `choice` to rank 0, then
@@ -103,6 +149,14 @@ private:
 /// campaign would.
 void serve_runs(MpiSession& session, const calibration::Simulator& simulator,
                 const calibration::ParallelChoice& choice);
+
+/// Worker ranks of commands that compute the runs of several simulators (diagnose, synth): as
+/// serve_runs, with no simulator of its own; each simulator rank 0 describes is built with
+/// `registry` and kept for the rest of the job. A description that fails to build here, or builds
+/// a simulator of another identity than rank 0's (a file that differs on this host), makes every
+/// run of it an InputError that names this rank and host.
+void serve_described_runs(MpiSession& session, const calibration::SimulatorRegistry& registry,
+                          const calibration::ParallelChoice& choice);
 
 /// Worker ranks whose set-up failed (bad input, a file missing on this host): sends `message`
 /// (`input_error`: an InputError, exit status 2) to rank 0 in place of the hello and waits for

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "demcal/calibration/executor.hpp"
 #include "demcal/calibration/simulator.hpp"
 #include "demcal/diagnosis/observations.hpp"
 #include "demcal/diagnosis/statistics.hpp"
@@ -30,6 +31,9 @@ struct DiagnoseOptions {
   std::string holdout; // --holdout SPEC ("" = default)
   std::string fidelity = "quick";
   int jobs = 1;
+  /// Where the runs are computed (the worker ranks of an MPI job, cli/execution.hpp); empty, or a
+  /// factory that returns null: `jobs` threads in this process. The stored results are the same.
+  calibration::ExecutorFactory executors;
   std::string db = "demcal.sqlite";
   std::string out = "diagnosis";
   int replicas = 2; // seeds per predicted condition (u_seed)

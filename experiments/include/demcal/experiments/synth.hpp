@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "demcal/calibration/executor.hpp"
 #include "demcal/experiments/dataset.hpp"
 #include "demcal/experiments/effect_set.hpp"
 #include "demcal/experiments/ft4_parameters.hpp"
@@ -72,7 +73,12 @@ Truth load_truth(const std::string& file);
 struct SynthOptions {
   std::string fidelity;              // empty: the truth file's
   std::optional<std::uint64_t> seed; // empty: the truth file's
-  int threads = 1;
+  int threads = 1;                   // threads inside each simulation
+  int jobs = 1;                      // simulations at a time on the local executor
+  /// Where the simulations run (the worker ranks of an MPI job, cli/execution.hpp); empty, or a
+  /// factory that returns null: `jobs` threads in this process. The dataset is the same either
+  /// way: every simulation has its own seed, and the noise is drawn after all of them, in order.
+  calibration::ExecutorFactory executors;
   std::string source; // the "source" of every number written; empty: a default naming the file
 };
 
@@ -94,8 +100,10 @@ struct SynthDataset {
 /// The simulation seed of the k-th simulation of a truth seed, in [2^40, 2^41).
 std::uint64_t synth_simulation_seed(std::uint64_t truth_seed, std::uint64_t k);
 
-/// Runs every simulation and applies the noise. A simulation that fails numerically is an
-/// std::runtime_error naming it (nothing is written).
+/// Runs every simulation (runs of the registered ft4 and mixer simulators with the truth's
+/// effects fixed) and applies the noise. A simulation that fails numerically is an
+/// std::runtime_error naming it (nothing is written); so is a scoop left empty at a stop (the
+/// mixer simulator's failure: a sparse preset has too few particles at the surface to sample).
 SynthDataset synthesize(const Truth& truth, const SynthOptions& options,
                         const std::function<void(const SynthProgress&)>& progress = {});
 
