@@ -1,5 +1,6 @@
 // demcal synth --truth TRUTH.json --out DATASET.json|DIR [--fidelity F] [--seed N] [--threads N]
-//   [--jobs N] [--executor local|mpi] [--source TEXT] [--update DATA_DIR]: the truth generator
+//   [--jobs N] [--executor local|mpi] [--db FILE] [--source TEXT] [--update DATA_DIR]: the truth
+//   generator
 //   (experiments/synth.hpp, docs/truth.md; --executor mpi: docs/cluster.md).
 // demcal effects: the effect library's table (experiments/effects.hpp, docs/effects.md).
 // Parsing, wiring and printing only.
@@ -26,7 +27,7 @@ namespace {
 
 const char* kUsage = "synth --truth TRUTH.json --out DATASET.json|DIR [--fidelity "
                      "micro|quick|standard|paper] [--seed N] [--threads N] [--jobs N] "
-                     "[--executor local|mpi] [--source TEXT] [--update DATA_DIR]";
+                     "[--executor local|mpi] [--db FILE] [--source TEXT] [--update DATA_DIR]";
 
 } // namespace
 
@@ -36,6 +37,7 @@ int cmd_synth(Args& args) {
   const auto fidelity = args.value("--fidelity");
   const auto source = args.value("--source");
   const auto update = args.value("--update");
+  const auto db = args.value("--db");
   const long long seed = args.integer("--seed", -1, -1, (1LL << 53));
   const long long threads = args.integer("--threads", 1, 1, 256);
   const ExecutionArgs exec_args = read_execution_args(args);
@@ -69,6 +71,7 @@ int cmd_synth(Args& args) {
   o.jobs = exec_args.jobs.value_or(1);
   o.executors = exec.executors();
   if (source) o.source = *source;
+  if (db) o.db = *db;
   std::printf("truth %s: %zu powders, %zu mixing experiments, fidelity %s\n", truth.name.c_str(),
               truth.powders.size(), truth.mixing.size(),
               (fidelity ? *fidelity : truth.fidelity).c_str());
@@ -91,6 +94,9 @@ int cmd_synth(Args& args) {
       std::printf("updated %s\n", f.c_str());
   for (const std::string& line : d.log)
     std::printf("  %s\n", line.c_str());
+  if (db)
+    std::printf("store %s: %zu of %zu simulations served from it\n", db->c_str(), d.reused,
+                d.log.size());
   std::printf("dataset: %zu material and %zu mixing documents -> %s (%s wall)\n",
               d.materials.size(), d.mixing.size(), out->c_str(), clock_text(d.wall_time).c_str());
   return 0;

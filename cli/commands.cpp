@@ -25,7 +25,7 @@ const Command kCommands[] = {
      cmd_export},
     {"synth",
      "synthetic lab data from a truth model: synth --truth TRUTH.json --out DATASET.json|DIR "
-     "[--fidelity F] [--seed N] [--threads N] [--jobs N] [--executor local|mpi]",
+     "[--fidelity F] [--seed N] [--threads N] [--jobs N] [--executor local|mpi] [--db FILE]",
      cmd_synth},
     {"effects", "list the effect library (unmodelled effects): effects [--markdown]", cmd_effects},
 #endif

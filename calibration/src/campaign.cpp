@@ -291,7 +291,7 @@ public:
       : c_(campaign), o_(campaign.options()), sim_(campaign.simulator()),
         refine_design_(refine_design), store_(store), s_(s),
         k_(static_cast<Eigen::Index>(o_.space.size())),
-        eval_(sim_, store, s.campaign, o_.jobs, o_.progress, tally_, o_.executor) {
+        eval_(&sim_, store, s.campaign, o_.jobs, o_.progress, tally_, o_.executor) {
     experiment_ = sim_.configuration();
     for (int i = 0; i < o_.replicates; ++i)
       seeds_.push_back(o_.seed + i);

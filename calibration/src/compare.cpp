@@ -444,8 +444,8 @@ ValidationReport validate(const Simulator& simulator, const doe::FactorSpace& sp
     planned.push_back(std::move(r));
   }
   detail::Tally tally;
-  detail::Evaluator evaluator(simulator, store, comparison.campaign, options.jobs, options.progress,
-                              tally);
+  detail::Evaluator evaluator(&simulator, store, comparison.campaign, options.jobs,
+                              options.progress, tally);
   const std::vector<detail::Observation> obs =
       evaluator.evaluate(planned, Progress::Stage::evaluate, comparison.round, false);
   report.computed = tally.computed;

@@ -35,10 +35,12 @@ constexpr auto kBusyPoll = std::chrono::milliseconds(500);
 
 // ---- Evaluator -------------------------------------------------------------------------------
 
-Evaluator::Evaluator(const Simulator& simulator, db::Store& store, db::CampaignId campaign,
+Evaluator::Evaluator(const Simulator* simulator, db::Store& store, db::CampaignId campaign,
                      int jobs, const ProgressCallback& progress, Tally& tally, Executor* executor)
     : simulator_(simulator), store_(store), campaign_(campaign), progress_(progress), tally_(tally),
-      own_(executor ? nullptr : std::make_unique<LocalExecutor>(simulator, jobs)),
+      own_(executor               ? nullptr
+           : simulator != nullptr ? std::make_unique<LocalExecutor>(*simulator, jobs)
+                                  : std::make_unique<LocalExecutor>(jobs)),
       executor_(executor ? *executor : *own_) {}
 
 std::vector<Observation> Evaluator::evaluate(const std::vector<PlannedRun>& runs,
@@ -129,7 +131,7 @@ std::vector<Observation> Evaluator::evaluate(const std::vector<PlannedRun>& runs
       return false;
     case db::ClaimOutcome::claimed:
       obs[i].id = c.id;
-      executor_.submit({i, runs[i].parameters, runs[i].seed});
+      executor_.submit({i, runs[i].parameters, runs[i].seed, runs[i].simulator});
       ++in_flight;
       return true;
     }
@@ -139,11 +141,13 @@ std::vector<Observation> Evaluator::evaluate(const std::vector<PlannedRun>& runs
   auto commit = [&](std::size_t i, SimulationResult result) {
     Observation& o = obs[i];
     std::vector<db::Response> responses;
+    const Simulator* sim = runs[i].simulator ? runs[i].simulator->simulator : simulator_;
+    DEMCAL_ASSERT(sim != nullptr, "a run without a simulator");
     if (result.status == SimulationResult::Status::done) {
-      for (const std::string& name : simulator_.responses())
+      for (const std::string& name : sim->responses())
         if (result.scalars.count(name) == 0)
-          throw InvariantError("simulator \"" + simulator_.kind() + "\" declares response \"" +
-                               name + "\" but " + label(i) + " did not return it");
+          throw InvariantError("simulator \"" + sim->kind() + "\" declares response \"" + name +
+                               "\" but " + label(i) + " did not return it");
       for (const auto& [name, v] : result.scalars) {
         if (!std::isfinite(v)) {
           // A NaN response is a numerical failure of the run, not a result to fit.

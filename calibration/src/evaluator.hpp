@@ -24,6 +24,8 @@ struct PlannedRun {
   Parameters parameters;
   std::int64_t seed = 0;
   db::RunSpec spec;
+  /// The run's own simulator (a batch of several simulators' runs); null: the Evaluator's.
+  const SimulatorSource* simulator = nullptr;
 };
 
 /// What became of a planned run.
@@ -45,7 +47,8 @@ struct Tally {
 class Evaluator {
 public:
   /// Runs go to `executor`; nullptr: a LocalExecutor with `jobs` threads owned by the Evaluator.
-  Evaluator(const Simulator& simulator, db::Store& store, db::CampaignId campaign, int jobs,
+  /// `simulator` may be null when every run names its own.
+  Evaluator(const Simulator* simulator, db::Store& store, db::CampaignId campaign, int jobs,
             const ProgressCallback& progress, Tally& tally, Executor* executor = nullptr);
 
   /// Evaluates `runs`: records them as planned (pending rows), then claims each in order; stored
@@ -58,7 +61,7 @@ public:
                                     int round, bool stop_on_failure);
 
 private:
-  const Simulator& simulator_;
+  const Simulator* simulator_;
   db::Store& store_;
   db::CampaignId campaign_;
   const ProgressCallback& progress_;

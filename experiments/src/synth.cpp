@@ -9,7 +9,10 @@
 #include <numbers>
 #include <stdexcept>
 
+#include "demcal/calibration/batch.hpp"
 #include "demcal/calibration/executor.hpp"
+#include "demcal/db/hash.hpp"
+#include "demcal/db/store.hpp"
 #include "demcal/engine/scenario.hpp"
 #include "demcal/experiments/effects.hpp"
 #include "demcal/experiments/ft4.hpp"
@@ -355,26 +358,74 @@ SynthDataset synthesize(const Truth& truth, const SynthOptions& options,
                             {"threads", options.threads}});
   }
 
-  // 2. The simulations, on the executor.
-  std::vector<calibration::RunTask> tasks;
-  for (const Simulation& sim : sims)
-    tasks.push_back({tasks.size(), {}, sim.seed, &sim.source});
+  // 2. The simulations, on the executor; with a store, each is committed as it finishes and a
+  // rerun serves it (an interrupted synth resumes).
   std::unique_ptr<calibration::Executor> executor;
   if (options.executors) executor = options.executors(nullptr);
-  if (!executor) executor = std::make_unique<calibration::LocalExecutor>(std::max(1, options.jobs));
   const int count = static_cast<int>(sims.size());
   int finished = 0;
-  const std::vector<calibration::RunCompletion> done =
-      calibration::run_tasks(*executor, tasks, [&](const calibration::RunCompletion& c) {
-        if (progress) progress({sims[c.task].what, finished, count, seconds_since(start)});
-        ++finished;
-      });
-  executor.reset();
-  for (std::size_t i = 0; i < done.size(); ++i) {
-    if (done[i].error) std::rethrow_exception(done[i].error);
-    if (done[i].result.status != calibration::SimulationResult::Status::done)
-      throw std::runtime_error("synth: " + sims[i].what + " failed: " + done[i].result.reason);
+  auto tell = [&](const std::string& what) {
+    if (progress) progress({what, finished, count, seconds_since(start)});
+    ++finished;
+  };
+  std::vector<calibration::SimulationResult> done(sims.size());
+  if (options.db.empty()) {
+    if (!executor)
+      executor = std::make_unique<calibration::LocalExecutor>(std::max(1, options.jobs));
+    std::vector<calibration::RunTask> tasks;
+    for (const Simulation& sim : sims)
+      tasks.push_back({tasks.size(), {}, sim.seed, &sim.source});
+    const std::vector<calibration::RunCompletion> completions = calibration::run_tasks(
+        *executor, tasks, [&](const calibration::RunCompletion& c) { tell(sims[c.task].what); });
+    for (std::size_t i = 0; i < completions.size(); ++i) {
+      if (completions[i].error) std::rethrow_exception(completions[i].error);
+      done[i] = completions[i].result;
+    }
+  } else {
+    db::Store store(options.db);
+    // The campaign row groups the truth's runs; its name holds a hash of every simulation (its
+    // identity and seed), so that two truths of one name never share it.
+    nlohmann::json identities = nlohmann::json::array();
+    for (const Simulation& sim : sims)
+      identities.push_back({{"kind", sim.simulator->kind()},
+                            {"configuration", sim.simulator->configuration()},
+                            {"seed", sim.seed}});
+    const std::string hash = db::canonical_hash(identities).substr(0, 12);
+    db::CampaignSpec cs;
+    cs.name = "synth " + truth.name + " " + fidelity + " seed " + std::to_string(seed) + " " + hash;
+    cs.design = "synth";
+    cs.fidelity = fidelity;
+    cs.config = {{"synth", truth.name}, {"fidelity", fidelity}, {"seed", seed}, {"runs", hash}};
+    const db::CampaignId campaign = store.open_campaign(cs);
+    std::vector<calibration::BatchRun> batch;
+    for (const Simulation& sim : sims)
+      batch.push_back({{}, sim.seed, "truth", &sim.source});
+    std::size_t reported = 0;
+    const std::vector<calibration::BatchOutcome> outcomes = calibration::evaluate_batch(
+        store, campaign, batch, std::max(1, options.jobs),
+        [&](const calibration::Progress& p) {
+          // One line per run finished or served, in the batch's words ("run 3/5 (id 7) done").
+          for (; reported < p.done && reported < sims.size(); ++reported)
+            tell(p.message);
+        },
+        executor.get());
+    store.set_campaign_status(campaign, db::CampaignStatus::done);
+    for (std::size_t i = 0; i < outcomes.size(); ++i) {
+      const calibration::BatchOutcome& b = outcomes[i];
+      calibration::SimulationResult& r = done[i];
+      r.status = b.status == db::RunStatus::done ? calibration::SimulationResult::Status::done
+                                                 : calibration::SimulationResult::Status::failed;
+      r.reason = b.reason;
+      r.scalars = b.scalars;
+      r.curves = b.curves;
+      r.wall_time_s = b.wall_time_s.value_or(0.0);
+      if (b.reused) ++out.reused;
+    }
   }
+  executor.reset();
+  for (std::size_t i = 0; i < done.size(); ++i)
+    if (done[i].status != calibration::SimulationResult::Status::done)
+      throw std::runtime_error("synth: " + sims[i].what + " failed: " + done[i].reason);
 
   // 3. The measurements, with the noise drawn in the order of the simulations.
   std::size_t next = 0;
@@ -390,7 +441,7 @@ SynthDataset synthesize(const Truth& truth, const SynthOptions& options,
         const int simulated = simulated_beds(s);
         std::vector<const calibration::SimulationResult*> results;
         for (int b = 0; b < simulated; ++b, ++next) {
-          const calibration::SimulationResult& r = done[next].result;
+          const calibration::SimulationResult& r = done[next];
           const double bulk_density = r.scalars.at("bulk_density");
           out.log.push_back(sims[next].what + ": E_T " + fmt_g(r.scalars.at("E_T"), 6) +
                             " mJ, bulk " + fmt_g(bulk_density, 6) + " kg/m^3, " +
@@ -443,7 +494,7 @@ SynthDataset synthesize(const Truth& truth, const SynthOptions& options,
   for (std::size_t e = 0; e < truth.mixing.size(); ++e, ++next) {
     const TruthMixing& tm = truth.mixing[e];
     const MixingExperiment& x = tm.described;
-    const calibration::SimulationResult& r = done[next].result;
+    const calibration::SimulationResult& r = done[next];
     const double fill_level = r.scalars.at("fill_level");
     out.log.push_back(sims[next].what + ": fill level " + fmt_g(fill_level, 4) + " %, " +
                       std::to_string(tm.stops.size()) + " stops, " + fmt_g(r.wall_time_s, 4) +

@@ -5,8 +5,10 @@
 #   bash experiments/truth/regenerate.sh [BUILD_DIR] [TRUTH ...]
 # Default: every truth file here, build/. Deterministic: the same binary and truth give the same
 # files bit for bit. Cost at the quick preset: about 30 core-minutes per powder (the 10 mm/s test
-# is 80 s of simulated time) and 10 per mixing experiment; the truths run in parallel, one core
-# each.
+# is 80 s of simulated time) and 10 per mixing experiment; the truths run in parallel, each with
+# TWIN_JOBS simulations at a time (default 1). Resumable: each truth's simulations are stored in
+# out/twins/NAME.sqlite as they finish (synth --db), so an interrupted regeneration run again
+# computes only what is missing, and a finished one recomputes nothing.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 build=${1:-build}
@@ -20,6 +22,7 @@ for t in "${truths[@]}"; do
   (
     start=$(date +%s)
     "$build/bin/demcal" synth --truth "$t" --out "out/twins/$name.json" --threads 1 \
+      --jobs "${TWIN_JOBS:-1}" --db "out/twins/$name.sqlite" \
       --source "synthetic twin, not a measurement: demcal synth --truth $t --update experiments/data (quick preset; experiments/truth/regenerate.sh, docs/truth.md)" \
       --update experiments/data > "out/twins/$name.log" 2>&1
     echo "$name: $(( $(date +%s) - start )) s wall" >> "out/twins/$name.log"

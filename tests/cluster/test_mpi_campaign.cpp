@@ -326,13 +326,22 @@ TEST_CASE("synth and diagnose under mpirun give exactly the local executor's dat
   INFO(l.out << l.err);
   REQUIRE(l.rc == 0);
   CHECK_THAT(l.err, Catch::Contains("executor: local, 2 simulations at a time"));
-  const auto m = run_mpi({"synth", "--truth", truth, "--out", dir.file("mpi.json"), "--jobs", "1",
-                          "--executor", "mpi"},
-                         dir);
+  // Under MPI with a store: rank 0 commits each simulation, and the same command again serves
+  // them all and writes the same dataset.
+  const std::vector<std::string> mpi_synth = {
+      "synth", "--truth",    truth, "--out", dir.file("mpi.json"),    "--jobs",
+      "1",     "--executor", "mpi", "--db",  dir.file("synth.sqlite")};
+  const auto m = run_mpi(mpi_synth, dir);
   INFO(m.out << m.err);
   REQUIRE(m.rc == 0);
   CHECK_THAT(m.err, Catch::Contains("executor: mpi, 2 worker ranks on 1 host"));
   CHECK(occurrences(m.out, "dataset: 2 material and 1 mixing documents") == 1);
+  CHECK_THAT(m.out, Catch::Contains("0 of 3 simulations served from it"));
+  CHECK(read_text(dir.file("mpi.json")) == read_text(dir.file("local.json")));
+  const auto again = run_mpi(mpi_synth, dir);
+  INFO(again.out << again.err);
+  REQUIRE(again.rc == 0);
+  CHECK_THAT(again.out, Catch::Contains("3 of 3 simulations served from it"));
   CHECK(read_text(dir.file("mpi.json")) == read_text(dir.file("local.json")));
 
   // The calibrated sets are the materials' own (P_5's defaults; W_6's, whatever the truth's

@@ -80,6 +80,10 @@ struct SynthOptions {
   /// way: every simulation has its own seed, and the noise is drawn after all of them, in order.
   calibration::ExecutorFactory executors;
   std::string source; // the "source" of every number written; empty: a default naming the file
+  /// A run store (--db): every simulation is stored as it finishes, under a campaign named after
+  /// the truth, so that an interrupted synth resumes and a rerun computes nothing; the dataset is
+  /// the same (stored doubles are exact). Empty: nothing is stored.
+  std::string db;
 };
 
 struct SynthProgress {
@@ -94,6 +98,7 @@ struct SynthDataset {
   std::vector<nlohmann::ordered_json> materials;
   std::vector<nlohmann::ordered_json> mixing;
   std::vector<std::string> log; // one line per simulation (what, wall time)
+  std::size_t reused = 0;       // simulations served from the store (SynthOptions::db)
   double wall_time = 0.0;
 };
 
