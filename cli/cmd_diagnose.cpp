@@ -1,6 +1,7 @@
 // demcal diagnose --data FILE|DIR [--material M | --calibration ID] [--parameters M=FILE]
 //   [--holdout SPEC] [--fidelity F] [--jobs N] [--executor local|mpi] [--db FILE] [--out DIR]
-//   [--replicas N] [--input-samples N] [--u-num F]: where the sim-to-real gap lies
+//   [--replicas N] [--input-samples N] [--u-num F] [--candidates LIST|none] [--test-split SPEC]:
+//   where the sim-to-real gap lies and which candidate effect explains it
 //   (diagnosis/diagnose.hpp, docs/diagnosis.md; --executor mpi: docs/cluster.md). Parsing,
 //   wiring and printing only.
 #if defined(DEMCAL_HAVE_EXPERIMENTS) && defined(DEMCAL_HAVE_DIAGNOSIS)
@@ -23,7 +24,8 @@ const char* kUsage =
     "diagnose --data FILE|DIR [--material M | --calibration ID] [--parameters M=FILE,...] "
     "[--holdout SPEC] [--fidelity quick] [--jobs N] [--executor local|mpi] [--db FILE] "
     "[--out DIR] [--replicas N] "
-    "[--input-samples N] [--u-num FRACTION] [--stroke MM]";
+    "[--input-samples N] [--u-num FRACTION] [--stroke MM] [--candidates EFFECT,...|none] "
+    "[--test-split SPEC]";
 
 } // namespace
 
@@ -42,7 +44,24 @@ int cmd_diagnose(Args& args) {
   o.input_samples = static_cast<int>(args.integer("--input-samples", o.input_samples, 0, 50));
   const auto u_num = args.value("--u-num");
   const auto stroke = args.value("--stroke");
+  const auto candidates = args.value("--candidates");
+  o.test_split = args.value("--test-split", "");
   args.finish();
+  if (candidates) {
+    o.candidates = std::vector<std::string>();
+    if (*candidates != "none") {
+      std::size_t pos = 0;
+      while (pos <= candidates->size()) {
+        const std::size_t comma = std::min(candidates->find(',', pos), candidates->size());
+        const std::string name = candidates->substr(pos, comma - pos);
+        if (name.empty())
+          throw InputError("option --candidates: an empty effect name in \"" + *candidates +
+                           "\" (a list EFFECT,EFFECT,... or none)");
+        o.candidates->push_back(name);
+        pos = comma + 1;
+      }
+    }
+  }
   if (!data) throw InputError(std::string("diagnose needs --data FILE|DIR; usage: ") + kUsage);
   o.data = *data;
   if (material) o.materials = {*material};

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <set>
 #include <sstream>
 
@@ -11,8 +12,10 @@
 #include "demcal/calibration/compare.hpp"
 #include "demcal/calibration/config.hpp"
 #include "demcal/db/store.hpp"
+#include "demcal/diagnosis/effect_search.hpp"
 #include "demcal/diagnosis/holdout.hpp"
 #include "demcal/experiments/dataset.hpp"
+#include "demcal/experiments/effects.hpp"
 #include "demcal/experiments/ft4_calibration.hpp"
 #include "demcal/experiments/ft4_simulator.hpp"
 #include "demcal/experiments/materials.hpp"
@@ -73,6 +76,27 @@ double interpolate(const calibration::Curve& c, double x) {
 
 std::string speed_text(double v) {
   return fmt_g(v, 6);
+}
+
+std::string join(const std::vector<std::string>& v) {
+  std::string out;
+  for (const std::string& x : v) {
+    if (!out.empty()) out += ", ";
+    out += x;
+  }
+  return out;
+}
+
+/// Part 2's candidates: --candidates as given (none: "none"), else every candidate effect of the
+/// library that acts on an experiment the data hold.
+std::vector<std::string> candidate_effects(const DiagnoseOptions& o, bool ft4, bool mixing) {
+  if (o.candidates) return *o.candidates;
+  std::vector<std::string> out;
+  for (const std::string& name : experiments::effect_names(experiments::EffectRole::candidate))
+    if ((ft4 && experiments::effect_acts_on(name, experiments::EffectTarget::ft4)) ||
+        (mixing && experiments::effect_acts_on(name, experiments::EffectTarget::mixer)))
+      out.push_back(name);
+  return out;
 }
 
 Measured measured_observations(const experiments::Dataset& d,
@@ -212,6 +236,16 @@ double preset_u_num(const std::string& fidelity) {
 
 void validate(const DiagnoseOptions& o) {
   if (o.replicas < 1 || o.replicas > 50) throw InputError("--replicas must be in [1, 50]");
+  if (o.candidates)
+    for (const std::string& name : *o.candidates) {
+      const experiments::EffectDefinition& d = experiments::find_effect(name); // names the known
+      if (d.role != experiments::EffectRole::candidate)
+        throw InputError("--candidates: " + name +
+                         " is a truth-only perturbation (docs/effects.md), not a candidate; "
+                         "candidates: " +
+                         join(experiments::effect_names(experiments::EffectRole::candidate)));
+    }
+  if (!o.test_split.empty()) parse_part2_split(o.test_split);
   if (o.input_samples < 0 || o.input_samples > 50)
     throw InputError("--input-samples must be in [0, 50]");
   if (o.jobs < 1) throw InputError("--jobs must be >= 1");
@@ -353,18 +387,21 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   std::map<std::string, std::vector<double>> predicted; // observation id -> replica values
   // One FT4 condition with a parameter set at the given seeds; each done run's E_T, bulk density
   // (at 100 mm/s) and E_f segments go to `sink` by observation id.
+  // `effects`: switched on ({name: {param: value}}, part 2's candidates), empty for none.
   auto predict_ft4 = [&](const Ft4Condition& c, const Ft4Parameters& set,
                          const std::vector<std::int64_t>& seeds, const std::string& role,
-                         std::map<std::string, std::vector<double>>& sink) {
+                         std::map<std::string, std::vector<double>>& sink,
+                         const nlohmann::json& effects = nlohmann::json::object()) {
     // Built from its "simulator" object, the parameter set inline: the description an MPI
     // worker rank builds the same simulator from.
-    const nlohmann::json source = {{"kind", "ft4"},
-                                   {"material", c.material},
-                                   {"params", experiments::to_json(set)},
-                                   {"fidelity", o.fidelity},
-                                   {"tip_speed_mm_s", c.tip_speed},
-                                   {"stroke_mm", o.stroke_mm},
-                                   {"threads", 1}};
+    nlohmann::json source = {{"kind", "ft4"},
+                             {"material", c.material},
+                             {"params", experiments::to_json(set)},
+                             {"fidelity", o.fidelity},
+                             {"tip_speed_mm_s", c.tip_speed},
+                             {"stroke_mm", o.stroke_mm},
+                             {"threads", 1}};
+    if (!effects.empty()) source["effects"] = effects;
     const auto sim = registry.make(JsonNode(source, "diagnose: FT4 " + c.material));
     std::vector<calibration::BatchRun> batch;
     for (std::int64_t seed : seeds)
@@ -387,6 +424,44 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
         }
     }
   };
+  // One mixing experiment with a parameter set per powder at the given seeds; each done run's
+  // chroma per point, chroma RSD per stop and fill level go to `sink` by observation id.
+  auto predict_mixing = [&](const calibration::SimulatorKind& kind,
+                            const experiments::MixingExperiment& x, const std::string& described,
+                            const std::map<std::string, Ft4Parameters>& sets,
+                            const std::vector<std::int64_t>& run_seeds, const std::string& role,
+                            std::map<std::string, std::vector<double>>& sink,
+                            const nlohmann::json& effects = nlohmann::json::object()) {
+    nlohmann::json j = {{"kind", "mixer"}, {"experiment", described}, {"fidelity", o.fidelity}};
+    if (!effects.empty()) j["effects"] = effects;
+    std::vector<double> stops;
+    for (const experiments::MixingStop& st : x.stops)
+      stops.push_back(st.time_s);
+    j["stops_s"] = stops;
+    // The sets inline: an MPI worker rank builds the simulator from this object alone.
+    for (const auto& [material, set] : sets)
+      j["materials"][material] = {{"params", experiments::to_json(set)}};
+    const auto sim = kind.make(JsonNode(j, "diagnose mixer"));
+    std::vector<calibration::BatchRun> batch;
+    for (std::int64_t seed : run_seeds)
+      batch.push_back({{}, seed, role});
+    for (const calibration::BatchOutcome& b : evaluate(*sim, j, batch)) {
+      runs.push_back(b.id);
+      if (b.status != db::RunStatus::done) continue;
+      for (const Observation& ob : m.obs) {
+        const ObservationId id = parse_id(ob.id);
+        if (id.subject != x.name) continue;
+        std::string key;
+        if (id.kind == Observable::chroma)
+          key = "chroma@" + fmt_g(id.time_s, 6) + "s/p" + std::to_string(id.point);
+        else if (id.kind == Observable::rsd)
+          key = "rsd_chroma@" + fmt_g(id.time_s, 6) + "s";
+        else if (id.kind == Observable::fill_level)
+          key = "fill_level";
+        if (auto it = b.scalars.find(key); it != b.scalars.end()) sink[ob.id].push_back(it->second);
+      }
+    }
+  };
   std::vector<std::int64_t> seeds;
   for (int k = 0; k < o.replicas; ++k)
     seeds.push_back(k + 1);
@@ -400,6 +475,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   std::map<std::string, std::vector<double>> spread;
   std::vector<std::string> notes;
   std::set<std::string> input_done;
+  std::map<std::string, std::vector<Ft4Parameters>> input_sets; // the in-tolerance sets sampled
   for (const auto& [name, c] : cal) {
     if (!c.campaign || o.input_samples < 2) continue;
     const calibration::CampaignComparison cmp = calibration::compare_campaign(store, *c.campaign);
@@ -439,13 +515,16 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       const std::vector<double> values = cmp.space.physical(v);
       for (std::size_t i = 0; i < names.size(); ++i)
         p[names[i]] = values[i];
-      const Ft4Parameters set = ft4->parameters_for(p);
+      Ft4Parameters set = ft4->parameters_for(p);
+      set.material = name;
       for (const Ft4Condition& cond : m.ft4)
         if (cond.material == name) predict_ft4(cond, set, {1}, "input_sample", spread);
+      input_sets[name].push_back(std::move(set));
     }
     input_done.insert(name);
   }
   // Mixing: the "mixer" simulator kind with both calibrated sets, when the registry has it.
+  std::map<std::string, std::string> described_files; // experiment -> its description's file
   if (!m.mixing.empty()) {
     const calibration::SimulatorKind* kind = registry.find("mixer");
     if (!kind) {
@@ -459,41 +538,40 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
         const std::string described =
             (fs::path(o.out) / "experiments" / (x->name + ".json")).string();
         experiments::write_file_atomically(described, x->json.dump(2) + "\n");
-        nlohmann::json j = {{"kind", "mixer"}, {"experiment", described}, {"fidelity", o.fidelity}};
-        std::vector<double> stops;
-        for (const experiments::MixingStop& s : x->stops)
-          stops.push_back(s.time_s);
-        j["stops_s"] = stops;
+        described_files[x->name] = described;
+        std::map<std::string, Ft4Parameters> sets;
         for (const experiments::MixingPowder& p : x->powders) {
-          // Written beside the outputs for the report, and inline for the simulator (an MPI
-          // worker rank builds it from this object).
+          // Written beside the outputs, for the report's reader.
           const std::string file =
               (fs::path(o.out) / "parameters" / (p.material + ".json")).string();
           experiments::save_parameters(cal[p.material].parameters, file);
-          j["materials"][p.material] = {
-              {"params", experiments::to_json(cal[p.material].parameters)}};
+          sets[p.material] = cal[p.material].parameters;
         }
-        const auto sim = kind->make(JsonNode(j, "diagnose mixer"));
-        std::vector<calibration::BatchRun> batch;
+        std::vector<std::int64_t> replica_seeds;
         for (int k = 0; k < o.replicas; ++k)
-          batch.push_back({{}, k + 1, "prediction"});
+          replica_seeds.push_back(k + 1);
         say("predicting mixing " + x->name);
-        for (const calibration::BatchOutcome& b : evaluate(*sim, j, batch)) {
-          runs.push_back(b.id);
-          if (b.status != db::RunStatus::done) continue;
-          for (const Observation& ob : m.obs) {
-            const ObservationId id = parse_id(ob.id);
-            if (id.subject != x->name) continue;
-            std::string key;
-            if (id.kind == Observable::chroma)
-              key = "chroma@" + fmt_g(id.time_s, 6) + "s/p" + std::to_string(id.point);
-            else if (id.kind == Observable::rsd)
-              key = "rsd_chroma@" + fmt_g(id.time_s, 6) + "s";
-            else if (id.kind == Observable::fill_level)
-              key = "fill_level";
-            if (auto it = b.scalars.find(key); it != b.scalars.end())
-              predicted[ob.id].push_back(it->second);
-          }
+        predict_mixing(*kind, *x, described, sets, replica_seeds, "prediction", predicted);
+        // u_input: the mixer with the k-th in-tolerance set of each powder, at seed 1, when every
+        // powder of the experiment has at least two.
+        std::size_t samples = std::numeric_limits<std::size_t>::max();
+        for (const experiments::MixingPowder& p : x->powders) {
+          const auto it = input_sets.find(p.material);
+          samples = std::min(samples, it == input_sets.end() ? 0 : it->second.size());
+        }
+        if (samples < 2) {
+          notes.push_back("u_input of the mixing experiment " + x->name +
+                          " not estimated (fewer than 2 in-tolerance parameter sets of each of "
+                          "its powders)");
+          continue;
+        }
+        say("u_input of mixing " + x->name + ": " + std::to_string(samples) +
+            " pairs of in-tolerance parameter sets");
+        for (std::size_t k = 0; k < samples; ++k) {
+          std::map<std::string, Ft4Parameters> drawn;
+          for (const experiments::MixingPowder& p : x->powders)
+            drawn[p.material] = input_sets.at(p.material)[k];
+          predict_mixing(*kind, *x, described, drawn, {1}, "input_sample", spread);
         }
       }
     }
@@ -526,8 +604,6 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
                       " not estimated (no calibration campaign to sample the in-tolerance set "
                       "from, fewer than 2 --input-samples, or too few sets found): u_val may be "
                       "too small");
-  if (!m.mixing.empty())
-    notes.push_back("u_input of the mixing observations is not estimated (FT4 conditions only)");
   const HoldoutSplit final_split = split_observations(all, spec);
   std::vector<Observation> held, fitted;
   for (std::size_t i : final_split.holdout)
@@ -538,6 +614,78 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   const GapSummary gap = compute_gap(held, standard_groups(held));
   const GapSummary on_calibration =
       fitted.empty() ? GapSummary{} : compute_gap(fitted, standard_groups(fitted));
+
+  // 3b. Part 2 (effect_search.hpp): which candidate effect explains a significant gap.
+  std::optional<EffectSearch> search;
+  const std::vector<std::string> candidate_names =
+      candidate_effects(o, !m.ft4.empty(), !m.mixing.empty());
+  if (gap.significant_global && !candidate_names.empty()) {
+    std::vector<SearchCandidate> candidates;
+    for (const std::string& name : candidate_names) {
+      const experiments::EffectDefinition& def = experiments::find_effect(name);
+      SearchCandidate c{name, {}};
+      for (const experiments::EffectParameter& p : def.params)
+        if (p.name.rfind("reference_", 0) != 0) c.parameters.push_back({p.name, p.lo, p.hi});
+      candidates.push_back(std::move(c));
+    }
+    std::vector<Group> held_groups;
+    for (const Group& g : standard_groups(held)) {
+      Group in_all{g.name, {}};
+      for (std::size_t k : g.members)
+        in_all.members.push_back(final_split.holdout[k]);
+      held_groups.push_back(std::move(in_all));
+    }
+    const std::vector<Fold> folds = split_for_part2(
+        all, final_split,
+        parse_part2_split(o.test_split.empty() ? "leave-one-group-out" : o.test_split));
+    // The baseline of the search: each observation's prediction at seed 1, the seed of every
+    // search run (common random numbers).
+    std::vector<double> baseline;
+    for (const Observation& x : all)
+      baseline.push_back(predicted.at(x.id).front());
+    const PointSimulator simulate =
+        [&](const std::map<std::string, std::map<std::string, double>>& effects) {
+          nlohmann::json ft4_effects = nlohmann::json::object(),
+                         mixer_effects = nlohmann::json::object();
+          for (const auto& [name, params] : effects) {
+            if (experiments::effect_acts_on(name, experiments::EffectTarget::ft4))
+              ft4_effects[name] = params;
+            if (experiments::effect_acts_on(name, experiments::EffectTarget::mixer))
+              mixer_effects[name] = params;
+          }
+          const std::size_t first_run = runs.size();
+          std::map<std::string, std::vector<double>> sink;
+          if (!ft4_effects.empty())
+            for (const Ft4Condition& c : m.ft4)
+              predict_ft4(c, cal[c.material].parameters, {1}, "effect_search", sink, ft4_effects);
+          if (!mixer_effects.empty())
+            if (const calibration::SimulatorKind* kind = registry.find("mixer"))
+              for (const experiments::MixingExperiment* x : m.mixing) {
+                std::map<std::string, Ft4Parameters> sets;
+                for (const experiments::MixingPowder& p : x->powders)
+                  sets[p.material] = cal[p.material].parameters;
+                predict_mixing(*kind, *x, described_files.at(x->name), sets, {1}, "effect_search",
+                               sink, mixer_effects);
+              }
+          PointPrediction p;
+          for (const Observation& x : all) {
+            const auto it = sink.find(x.id);
+            p.predicted.push_back(it == sink.end() || it->second.empty() ? std::nan("")
+                                                                         : it->second.front());
+          }
+          for (std::size_t k = first_run; k < runs.size(); ++k)
+            p.runs.push_back(runs[k].value);
+          return p;
+        };
+    say("part 2: searching " + std::to_string(candidates.size()) + " candidate effects over " +
+        std::to_string(folds.size()) + " folds");
+    search = search_effects(all, final_split.calibrate, final_split.holdout, folds, held_groups,
+                            gap, candidates, baseline, simulate);
+    say("part 2: " + search->verdict.verdict +
+        (search->selection.selected.empty() ? std::string()
+                                            : " by " + join(search->selection.selected)) +
+        " (" + std::to_string(search->simulations) + " simulated points)");
+  }
 
   // 4. Outputs.
   DiagnoseResult r;
@@ -563,10 +711,33 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   for (const auto& [name, c] : cal)
     calibrations[name] = {{"source", c.source}, {"parameters", experiments::to_json(c.parameters)}};
   r.wall_time = std::chrono::duration<double>(Clock::now() - start).count();
+  nlohmann::json ranking = nlohmann::json::array(), named = nlohmann::json::array();
+  nlohmann::json part2 = nlohmann::json(nullptr);
+  std::string verdict = gap.verdict;
+  if (search) {
+    verdict = search->verdict.verdict;
+    for (const RankedEffect& e : search->ranking)
+      ranking.push_back(to_json(e));
+    named = search->selection.selected;
+    nlohmann::json before = nlohmann::json::array(), after = nlohmann::json::array();
+    for (const GroupGap& g : search->held_out_before)
+      before.push_back(to_json(g));
+    for (const GroupGap& g : search->held_out_after)
+      after.push_back(to_json(g));
+    part2 = {{"selection", to_json(search->selection)},
+             {"remaining", search->verdict.remaining},
+             {"groups_before", before},
+             {"groups_after", after},
+             {"simulated_points", search->simulations},
+             {"test_split", o.test_split.empty() ? "leave-one-group-out" : o.test_split}};
+  } else if (gap.significant_global) {
+    notes.push_back("part 2 not run: no candidate effect (--candidates none)");
+  }
   r.diagnosis = {
-      {"verdict", gap.verdict},
-      {"effects_named", nlohmann::json::array()},
-      {"ranking", nlohmann::json::array()},
+      {"verdict", verdict},
+      {"effects_named", named},
+      {"ranking", ranking},
+      {"part2", part2},
       {"groups", groups},
       {"runs", run_ids},
       {"global", {{"chi2", gap.chi2}, {"dof", gap.dof}, {"p", gap.p_global}, {"alpha", gap.alpha}}},
@@ -583,8 +754,8 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
 
   std::ostringstream md;
   md << "# Diagnosis of " << o.data << "\n\n"
-     << "Verdict: **" << gap.verdict << "** (global chi-square " << fmt_g(gap.chi2, 4) << " on "
-     << gap.dof << " held-out observations, p = " << fmt_g(gap.p_global, 3) << ", alpha "
+     << "Verdict of part 1: **" << gap.verdict << "** (global chi-square " << fmt_g(gap.chi2, 4)
+     << " on " << gap.dof << " held-out observations, p = " << fmt_g(gap.p_global, 3) << ", alpha "
      << fmt_g(gap.alpha, 2) << "). Fidelity " << o.fidelity << ", " << o.replicas
      << " seeds per prediction, u_num " << fmt_g(100.0 * u_num, 3) << " % of the prediction, "
      << "wall time " << fmt_g(r.wall_time, 4) << " s.\n\n## Data\n\n";
@@ -599,6 +770,33 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     md << "| " << g.group << " | " << g.n << " | " << fmt_g(100.0 * g.gap, 3) << " % | "
        << fmt_g(100.0 * g.u_val, 3) << " % | " << fmt_g(g.z, 3) << " | " << fmt_g(g.p_holm, 3)
        << " | " << (g.significant ? "yes" : "no") << " |\n";
+  if (search) {
+    md << "\n## Part 2: candidate effects\n\nVerdict after part 2: **" << verdict << "**";
+    if (!search->selection.selected.empty()) md << " (" << join(search->selection.selected) << ")";
+    md << ". Scores on the test groups of " << search->ranking.front().gap_before.size()
+       << " folds (Eq. 5: chi-square removed minus 2 per parameter).\n\n"
+       << "| effect | score | score sd | fitted parameters | confirmed by simulation |\n"
+       << "|---|---|---|---|---|\n";
+    for (const RankedEffect& e : search->ranking) {
+      std::string params;
+      for (const auto& [name, v] : e.params) {
+        if (!params.empty()) params += ", ";
+        params += name;
+        params += " = ";
+        params += fmt_g(v, 3);
+        params += " +- ";
+        params += fmt_g(e.params_sd.at(name), 2);
+      }
+      md << "| " << e.effect << " | " << fmt_g(e.score.score, 3) << " | "
+         << fmt_g(e.score.score_sd, 3) << " | " << params << " | " << (e.confirmed ? "yes" : "no")
+         << " |\n";
+    }
+    md << "\n| held-out group | gap before | gap after |\n|---|---|---|\n";
+    for (std::size_t g = 0; g < search->held_out_before.size(); ++g)
+      md << "| " << search->held_out_before[g].group << " | "
+         << fmt_g(100.0 * search->held_out_before[g].gap, 3) << " % | "
+         << fmt_g(100.0 * search->held_out_after[g].gap, 3) << " % |\n";
+  }
   md << "\n## Observations\n\n| id | role | measured | predicted | u_meas | u_seed | u_num |\n"
      << "|---|---|---|---|---|---|---|\n";
   for (const Observation& x : all)

@@ -366,6 +366,8 @@ TEST_CASE("synth and diagnose under mpirun give exactly the local executor's dat
                                   "15",
                                   "--replicas",
                                   "1",
+                                  "--candidates",
+                                  "none",
                                   "--db",
                                   dir.file(tag + ".sqlite"),
                                   "--out",

@@ -82,4 +82,19 @@ TEST_CASE("diagnose refuses data without held-out observations and foreign calib
                                  "P_32=" + dir.file("p32.json"), "--db", dir.file("s.sqlite")});
   CHECK(other.rc == 2);
   CHECK(other.err.find("P_32 is not a material being diagnosed") != std::string::npos);
+  // Part 2's candidates and split, checked before anything runs.
+  auto refused = [&](const std::vector<std::string>& more, const std::string& message) {
+    std::vector<std::string> a = {"diagnose", "--data", dir.file("only_cal.json"), "--fidelity",
+                                  "micro",    "--db",   dir.file("s.sqlite")};
+    a.insert(a.end(), more.begin(), more.end());
+    const auto p = run_demcal(a);
+    INFO(p.err);
+    CHECK(p.rc == 2);
+    CHECK(p.err.find(message) != std::string::npos);
+  };
+  refused({"--candidates", "rate_dependence,wall_adhesoin"}, "wall_adhesoin");
+  refused({"--candidates", "paddle_angle_error"}, "truth-only perturbation");
+  refused({"--candidates", "rate_dependence,"}, "an empty effect name");
+  refused({"--test-split", "test="}, "part 2 split");
+  CHECK_FALSE(std::filesystem::exists(dir.file("s.sqlite")));
 }

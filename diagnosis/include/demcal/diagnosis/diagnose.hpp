@@ -43,6 +43,13 @@ struct DiagnoseOptions {
   /// Relative discretisation error of the preset (u_num); negative: the preset's documented
   /// value (docs/diagnosis.md, "u_num").
   double u_num = -1.0;
+  /// Part 2's candidate effects (--candidates; empty: none, part 2 not run); nullopt: every
+  /// candidate effect of the library acting on an experiment of the data. Part 2 runs only when
+  /// part 1 finds a significant gap.
+  std::optional<std::vector<std::string>> candidates;
+  /// Part 2's split of the held-out data (--test-split, holdout.hpp's parse_part2_split); empty:
+  /// leave one group out.
+  std::string test_split;
   double segment_mm = 10.0; // depth segments of E_f
   /// FT4 test stroke [mm]; must be the data's (70 mm for the instrument; shorter only for quick
   /// looks and tests on data synthesised with the same stroke).

@@ -1,0 +1,135 @@
+#pragma once
+// Part 2 of the diagnosis, the search (docs/diagnosis.md, "Searching the effects"): for each
+// candidate effect, how well does the calibrated model with that effect added predict held-out
+// data it was not fitted to?
+//
+// Per candidate with k parameters theta in a box [lo, hi]^k (coded t in [-1, 1]^k), the effect is
+// simulated at the 2k + 1 points of a star design (the centre, then -1 and +1 on each axis) at
+// the seed of a baseline run without it, and each observation's change against that baseline
+// (common random numbers: the seed-to-seed scatter cancels in the difference) is interpolated by
+// the separable quadratic through the star points
+//   Delta_i(t) = a_i + sum_j (b_ij t_j + c_ij t_j^2),                                    (Eq. 7)
+//   a_i = Delta_i(0), b_ij = (Delta_i(+e_j) - Delta_i(-e_j)) / 2,
+//   c_ij = (Delta_i(+e_j) + Delta_i(-e_j)) / 2 - Delta_i(0).
+// The model with the effect predicts S_i + Delta_i(t). Its parameters are fitted on the
+// calibration data and the fold's fitting part by weighted least squares,
+//   t_hat = argmin_{t in [-1, 1]^k} sum_i ((S_i + Delta_i(t) - D_i) / u_i)^2,           (Eq. 8)
+//   u_i^2 = u_meas,i^2 + u_seed,i^2 + u_input,i^2 + u_num,i^2,
+// by a grid of `grid` values per axis and a finer grid around the best (a deterministic search
+// that finds the global minimum of Eq. 8 on the box to the grid's resolution, which a gradient
+// method from one start would not on the quadratic's several minima). Several effects add their
+// Delta_i (no interaction), fitted jointly by coordinate descent over the effects.
+//
+// Each fold's test group is then predicted with the fitted effect (the test data never enter the
+// fit), and its gaps before and after are scored by Eq. 5 and 6 (scoring.hpp): the ranking, the
+// greedy selection and the verdict use test data only. The best `confirm` candidates are
+// simulated again at the parameters fitted on the calibration data and all held-out data, so
+// that the shrink they report is a simulation's, not the interpolation's.
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "demcal/diagnosis/holdout.hpp"
+#include "demcal/diagnosis/observations.hpp"
+#include "demcal/diagnosis/scoring.hpp"
+#include "demcal/diagnosis/statistics.hpp"
+
+namespace demcal::diagnosis {
+
+/// One parameter of a candidate, searched over [lo, hi] (lo < hi).
+struct SearchParameter {
+  std::string name;
+  double lo = 0.0, hi = 1.0;
+};
+
+struct SearchCandidate {
+  std::string name;
+  std::vector<SearchParameter> parameters; // 1 to 4
+};
+
+/// The star design of Eq. 7 in coded units: the centre, then -1 and +1 on axis 0, 1, ...
+std::vector<std::vector<double>> star_design(std::size_t k);
+/// Natural parameter values of a coded point.
+std::map<std::string, double> decode(const SearchCandidate& candidate,
+                                     const std::vector<double>& t);
+
+/// What a simulation at one point returned: every observation's prediction (NaN where none, a
+/// failed run for instance) and the ids of the runs behind it.
+struct PointPrediction {
+  std::vector<double> predicted;
+  std::vector<std::int64_t> runs;
+};
+
+/// Simulates the model with the candidate effects switched on at these natural values (effect
+/// name -> parameter name -> value), at the baseline's seed.
+using PointSimulator = std::function<PointPrediction(
+    const std::map<std::string, std::map<std::string, double>>& effects)>;
+
+/// Eq. 7 for every observation of one candidate, from the changes at the star points
+/// (delta[point][observation]). An observation whose change is not finite at every point is
+/// undefined: the candidate predicts it unchanged.
+class StarSurrogate {
+public:
+  StarSurrogate() = default;
+  StarSurrogate(std::size_t k, const std::vector<std::vector<double>>& delta);
+  std::size_t parameters() const { return k_; }
+  bool defined(std::size_t observation) const { return defined_.at(observation) != 0; }
+  double delta(std::size_t observation, const std::vector<double>& t) const;
+
+private:
+  std::size_t k_ = 0;
+  std::vector<char> defined_;
+  std::vector<double> a_;
+  std::vector<std::vector<double>> b_, c_; // [observation][axis]
+};
+
+struct EffectSearchOptions {
+  ScoreOptions score;
+  int grid = 21;           // values per axis of the coarse grid of Eq. 8; >= 3
+  std::size_t confirm = 3; // candidates re-simulated at their fitted parameters
+};
+
+struct RankedEffect {
+  std::string effect;
+  EffectScore score;                           // on the folds' test groups
+  std::map<std::string, double> params;        // fitted on calibration and all held-out data
+  std::map<std::string, double> params_sd;     // sample sd of the folds' fits (0 with one fold)
+  std::vector<GroupGap> gap_before, gap_after; // the folds' test groups, interpolated
+  /// Re-simulated at `params` (the best `confirm` candidates): every held-out group's gap.
+  std::optional<std::vector<GroupGap>> confirmed;
+  std::vector<std::int64_t> runs; // the runs of the star design and of the confirmation
+};
+
+struct EffectSearch {
+  std::vector<RankedEffect> ranking; // best score first
+  Selection selection;               // greedy over the same folds
+  Verdict verdict;
+  std::vector<GroupGap> held_out_before; // every held-out group, without an effect
+  /// Every held-out group with the selected effects at their fitted parameters (simulated when
+  /// the selection is one confirmed effect, else interpolated).
+  std::vector<GroupGap> held_out_after;
+  std::size_t simulations = 0; // PointSimulator calls
+};
+
+/// The search. `observations` carry D, S and the u's; `calibration` and `held_out` index them;
+/// `folds` index them too (split_for_part2 over the held-out ones); `groups` are the groups
+/// reported over the held-out observations (as part 1's), indexing `observations`; `baseline`:
+/// each observation's prediction without any candidate at the search seed. InputError for no
+/// candidate, a candidate without parameters or with lo >= hi, repeated names, or no fold.
+EffectSearch search_effects(const std::vector<Observation>& observations,
+                            const std::vector<std::size_t>& calibration,
+                            const std::vector<std::size_t>& held_out,
+                            const std::vector<Fold>& folds, const std::vector<Group>& groups,
+                            const GapSummary& part1, const std::vector<SearchCandidate>& candidates,
+                            const std::vector<double>& baseline, const PointSimulator& simulate,
+                            const EffectSearchOptions& options = {});
+
+/// The `ranking` entries of diagnosis.json: {"effect", "score", "score_sd", "params",
+/// "params_sd", "gap_before", "gap_after", "confirmed", "runs"}; gap_* are {group: gap}.
+nlohmann::json to_json(const RankedEffect& r);
+
+} // namespace demcal::diagnosis

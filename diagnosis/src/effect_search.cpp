@@ -1,0 +1,379 @@
+#include "demcal/diagnosis/effect_search.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <set>
+
+#include "demcal/util/error.hpp"
+
+namespace demcal::diagnosis {
+
+namespace {
+
+/// u_i of Eq. 8; an observation without any uncertainty weighs as one with 0.1 % of |D|.
+double weight_scale(const Observation& o) {
+  const double u = std::sqrt(o.u_meas * o.u_meas + o.u_seed * o.u_seed + o.u_input * o.u_input +
+                             o.u_num * o.u_num);
+  return u > 0.0 ? u : std::max(1e-3 * std::abs(o.measured), 1e-300);
+}
+
+/// One effect of a fitted set: its surrogate and its coded parameters.
+struct Term {
+  const StarSurrogate* surrogate = nullptr;
+  std::vector<double> t;
+};
+
+double prediction(const std::vector<Observation>& obs, std::size_t i,
+                  const std::vector<Term>& terms) {
+  double s = obs[i].predicted;
+  for (const Term& term : terms)
+    if (term.surrogate->defined(i)) s += term.surrogate->delta(i, term.t);
+  return s;
+}
+
+/// Eq. 8's sum over `indices`.
+double objective(const std::vector<Observation>& obs, const std::vector<std::size_t>& indices,
+                 const std::vector<Term>& terms) {
+  double sum = 0.0;
+  for (std::size_t i : indices) {
+    const double r = (prediction(obs, i, terms) - obs[i].measured) / weight_scale(obs[i]);
+    sum += r * r;
+  }
+  return sum;
+}
+
+/// Every point of a grid of `n` values per axis over [lo_j, hi_j], in lexicographic order.
+template <class F>
+void for_each_grid_point(const std::vector<double>& lo, const std::vector<double>& hi, int n,
+                         F&& f) {
+  const std::size_t k = lo.size();
+  std::vector<int> idx(k, 0);
+  std::vector<double> t(k);
+  for (;;) {
+    for (std::size_t j = 0; j < k; ++j)
+      t[j] = n == 1 ? 0.5 * (lo[j] + hi[j]) : lo[j] + (hi[j] - lo[j]) * idx[j] / (n - 1);
+    f(t);
+    std::size_t j = 0;
+    while (j < k && ++idx[j] == n)
+      idx[j++] = 0;
+    if (j == k) return;
+  }
+}
+
+/// Fits term `which` of `terms` (the others fixed) by the grid search of Eq. 8: the coarse grid,
+/// then three finer grids of 5 values per axis around the best, each half as wide.
+void fit_term(const std::vector<Observation>& obs, const std::vector<std::size_t>& indices,
+              std::vector<Term>& terms, std::size_t which, int grid) {
+  Term& term = terms[which];
+  const std::size_t k = term.surrogate->parameters();
+  std::vector<double> best = term.t;
+  double best_value = objective(obs, indices, terms);
+  auto search = [&](const std::vector<double>& lo, const std::vector<double>& hi, int n) {
+    for_each_grid_point(lo, hi, n, [&](const std::vector<double>& t) {
+      term.t = t;
+      const double v = objective(obs, indices, terms);
+      // Strictly better only: the first point of the lexicographic order wins a tie, so the
+      // result does not depend on anything but the data.
+      if (v < best_value) {
+        best_value = v;
+        best = t;
+      }
+    });
+  };
+  search(std::vector<double>(k, -1.0), std::vector<double>(k, 1.0), grid);
+  double half = 2.0 / (grid - 1);
+  for (int round = 0; round < 3; ++round) {
+    std::vector<double> lo(k), hi(k);
+    for (std::size_t j = 0; j < k; ++j) {
+      lo[j] = std::max(-1.0, best[j] - half);
+      hi[j] = std::min(1.0, best[j] + half);
+    }
+    search(lo, hi, 5);
+    half *= 0.5;
+  }
+  term.t = best;
+}
+
+/// Fits every term jointly: each alone from the centre first, then coordinate descent over the
+/// terms (three sweeps; one term needs none).
+void fit_terms(const std::vector<Observation>& obs, const std::vector<std::size_t>& indices,
+               std::vector<Term>& terms, int grid) {
+  for (Term& term : terms)
+    term.t.assign(term.surrogate->parameters(), 0.0);
+  const int sweeps = terms.size() == 1 ? 1 : 3;
+  for (int s = 0; s < sweeps; ++s)
+    for (std::size_t e = 0; e < terms.size(); ++e)
+      fit_term(obs, indices, terms, e, grid);
+}
+
+std::vector<std::size_t> merged(std::vector<std::size_t> a, const std::vector<std::size_t>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  std::sort(a.begin(), a.end());
+  a.erase(std::unique(a.begin(), a.end()), a.end());
+  return a;
+}
+
+/// The observations with the terms' predictions in place of S.
+std::vector<Observation> with_terms(const std::vector<Observation>& obs,
+                                    const std::vector<Term>& terms) {
+  std::vector<Observation> out = obs;
+  for (std::size_t i = 0; i < obs.size(); ++i)
+    out[i].predicted = prediction(obs, i, terms);
+  return out;
+}
+
+/// The observations with a simulated point's change against the baseline added to S (an
+/// observation the point does not predict keeps its S).
+std::vector<Observation> with_simulation(const std::vector<Observation>& obs,
+                                         const std::vector<double>& baseline,
+                                         const std::vector<double>& predicted) {
+  std::vector<Observation> out = obs;
+  for (std::size_t i = 0; i < obs.size(); ++i) {
+    const double d = predicted.at(i) - baseline.at(i);
+    if (std::isfinite(d)) out[i].predicted += d;
+  }
+  return out;
+}
+
+std::vector<GroupGap> group_gaps(const std::vector<Observation>& obs,
+                                 const std::vector<Group>& groups) {
+  std::vector<GroupGap> out;
+  for (const Group& g : groups)
+    out.push_back(group_gap(obs, g));
+  return out;
+}
+
+double sample_sd(const std::vector<double>& v) {
+  if (v.size() < 2) return 0.0;
+  double m = 0.0;
+  for (double x : v)
+    m += x;
+  m /= static_cast<double>(v.size());
+  double ss = 0.0;
+  for (double x : v)
+    ss += (x - m) * (x - m);
+  return std::sqrt(ss / static_cast<double>(v.size() - 1));
+}
+
+} // namespace
+
+std::vector<std::vector<double>> star_design(std::size_t k) {
+  std::vector<std::vector<double>> d(1, std::vector<double>(k, 0.0));
+  for (std::size_t j = 0; j < k; ++j)
+    for (double s : {-1.0, 1.0}) {
+      std::vector<double> t(k, 0.0);
+      t[j] = s;
+      d.push_back(t);
+    }
+  return d;
+}
+
+std::map<std::string, double> decode(const SearchCandidate& c, const std::vector<double>& t) {
+  DEMCAL_ASSERT(t.size() == c.parameters.size(), "a coded point of another dimension");
+  std::map<std::string, double> out;
+  for (std::size_t j = 0; j < t.size(); ++j) {
+    const SearchParameter& p = c.parameters[j];
+    out[p.name] = p.lo + 0.5 * (t[j] + 1.0) * (p.hi - p.lo);
+  }
+  return out;
+}
+
+StarSurrogate::StarSurrogate(std::size_t k, const std::vector<std::vector<double>>& delta) : k_(k) {
+  DEMCAL_ASSERT(delta.size() == 2 * k + 1, "a star design has 2k + 1 points");
+  const std::size_t n = delta.front().size();
+  defined_.assign(n, 1);
+  a_.assign(n, 0.0);
+  b_.assign(n, std::vector<double>(k, 0.0));
+  c_.assign(n, std::vector<double>(k, 0.0));
+  for (std::size_t i = 0; i < n; ++i) {
+    for (const std::vector<double>& p : delta) {
+      DEMCAL_ASSERT(p.size() == n, "star points predicting different observations");
+      if (!std::isfinite(p[i])) defined_[i] = 0;
+    }
+    if (!defined_[i]) continue;
+    a_[i] = delta[0][i];
+    for (std::size_t j = 0; j < k; ++j) {
+      const double minus = delta[1 + 2 * j][i], plus = delta[2 + 2 * j][i];
+      b_[i][j] = 0.5 * (plus - minus);
+      c_[i][j] = 0.5 * (plus + minus) - a_[i];
+    }
+  }
+}
+
+double StarSurrogate::delta(std::size_t i, const std::vector<double>& t) const {
+  DEMCAL_ASSERT(t.size() == k_, "a coded point of another dimension");
+  double d = a_.at(i);
+  for (std::size_t j = 0; j < k_; ++j)
+    d += b_[i][j] * t[j] + c_[i][j] * t[j] * t[j];
+  return d;
+}
+
+EffectSearch search_effects(const std::vector<Observation>& obs,
+                            const std::vector<std::size_t>& calibration,
+                            const std::vector<std::size_t>& held_out,
+                            const std::vector<Fold>& folds, const std::vector<Group>& groups,
+                            const GapSummary& part1, const std::vector<SearchCandidate>& candidates,
+                            const std::vector<double>& baseline, const PointSimulator& simulate,
+                            const EffectSearchOptions& options) {
+  if (candidates.empty()) throw InputError("the effect search needs at least one candidate");
+  std::set<std::string> names;
+  for (const SearchCandidate& c : candidates) {
+    if (!names.insert(c.name).second)
+      throw InputError("candidate effect " + c.name + " is listed twice");
+    if (c.parameters.empty() || c.parameters.size() > 4)
+      throw InputError("candidate effect " + c.name + " must search 1 to 4 parameters");
+    for (const SearchParameter& p : c.parameters)
+      if (!(p.lo < p.hi))
+        throw InputError("candidate effect " + c.name + ": parameter " + p.name + " needs lo < hi");
+  }
+  if (folds.empty())
+    throw InputError("the effect search needs a fold with a test part (split_for_part2)");
+  if (options.grid < 3) throw InputError("the effect search's grid needs at least 3 values");
+  DEMCAL_ASSERT(baseline.size() == obs.size(), "a baseline per observation");
+
+  EffectSearch out;
+  // The star design of every candidate, simulated once; the surrogates of Eq. 7.
+  std::map<std::string, StarSurrogate> surrogates;
+  std::map<std::string, std::vector<std::int64_t>> runs;
+  for (const SearchCandidate& c : candidates) {
+    std::vector<std::vector<double>> delta;
+    for (const std::vector<double>& t : star_design(c.parameters.size())) {
+      const PointPrediction p = simulate({{c.name, decode(c, t)}});
+      ++out.simulations;
+      DEMCAL_ASSERT(p.predicted.size() == obs.size(), "a prediction per observation");
+      std::vector<double> d(obs.size());
+      for (std::size_t i = 0; i < obs.size(); ++i)
+        d[i] = p.predicted[i] - baseline[i];
+      delta.push_back(std::move(d));
+      runs[c.name].insert(runs[c.name].end(), p.runs.begin(), p.runs.end());
+    }
+    surrogates.emplace(c.name, StarSurrogate(c.parameters.size(), delta));
+  }
+  auto terms_of = [&](const std::vector<std::string>& set) {
+    std::vector<Term> terms;
+    for (const std::string& name : set)
+      terms.push_back({&surrogates.at(name), {}});
+    return terms;
+  };
+  // The folds' test groups, before and with a set of effects fitted on each fold.
+  std::vector<Group> test_groups;
+  for (const Fold& f : folds)
+    test_groups.push_back({f.test_group, f.test});
+  const std::vector<GroupGap> before = group_gaps(obs, test_groups);
+  std::map<std::vector<std::string>, std::vector<std::vector<Term>>> fold_fits;
+  const GapEvaluator evaluate = [&](const std::vector<std::string>& set) {
+    if (set.empty()) return before;
+    std::vector<GroupGap> after;
+    std::vector<std::vector<Term>> fits;
+    for (std::size_t f = 0; f < folds.size(); ++f) {
+      std::vector<Term> terms = terms_of(set);
+      fit_terms(obs, merged(calibration, folds[f].fit), terms, options.grid);
+      after.push_back(group_gap(with_terms(obs, terms), test_groups[f]));
+      fits.push_back(std::move(terms));
+    }
+    fold_fits[set] = std::move(fits);
+    return after;
+  };
+  const std::vector<std::size_t> all_data = merged(calibration, held_out);
+  auto fit_all = [&](const std::vector<std::string>& set) {
+    std::vector<Term> terms = terms_of(set);
+    fit_terms(obs, all_data, terms, options.grid);
+    return terms;
+  };
+  auto natural = [&](const std::vector<std::string>& set, const std::vector<Term>& terms) {
+    std::map<std::string, std::map<std::string, double>> values;
+    for (std::size_t e = 0; e < set.size(); ++e) {
+      const auto c = std::find_if(candidates.begin(), candidates.end(),
+                                  [&](const SearchCandidate& x) { return x.name == set[e]; });
+      values[set[e]] = decode(*c, terms[e].t);
+    }
+    return values;
+  };
+
+  // The ranking: each candidate alone against the baseline, on the test groups.
+  std::vector<double> u_before;
+  std::vector<double> gaps_before;
+  for (const GroupGap& g : before) {
+    u_before.push_back(g.u_val);
+    gaps_before.push_back(g.gap);
+  }
+  for (const SearchCandidate& c : candidates) {
+    RankedEffect r;
+    r.effect = c.name;
+    r.gap_before = before;
+    r.gap_after = evaluate({c.name});
+    std::vector<double> gaps_after;
+    for (const GroupGap& g : r.gap_after)
+      gaps_after.push_back(g.gap);
+    r.score = score_effect(gaps_before, gaps_after, u_before, static_cast<int>(c.parameters.size()),
+                           options.score);
+    r.params = natural({c.name}, fit_all({c.name})).at(c.name);
+    std::map<std::string, std::vector<double>> per_fold;
+    for (const std::vector<Term>& fit : fold_fits.at({c.name}))
+      for (const auto& [name, v] : decode(c, fit.front().t))
+        per_fold[name].push_back(v);
+    for (const auto& [name, values] : per_fold)
+      r.params_sd[name] = sample_sd(values);
+    r.runs = runs.at(c.name);
+    out.ranking.push_back(std::move(r));
+  }
+  std::stable_sort(
+      out.ranking.begin(), out.ranking.end(),
+      [](const RankedEffect& a, const RankedEffect& b) { return a.score.score > b.score.score; });
+  // The best ones confirmed by simulation at their parameters fitted on all the data.
+  out.held_out_before = group_gaps(obs, groups);
+  for (std::size_t k = 0; k < std::min(options.confirm, out.ranking.size()); ++k) {
+    RankedEffect& r = out.ranking[k];
+    const PointPrediction p = simulate({{r.effect, r.params}});
+    ++out.simulations;
+    r.confirmed = group_gaps(with_simulation(obs, baseline, p.predicted), groups);
+    r.runs.insert(r.runs.end(), p.runs.begin(), p.runs.end());
+  }
+
+  // Several effects: greedy forward selection on the same folds.
+  std::vector<Candidate> list;
+  for (const SearchCandidate& c : candidates)
+    list.push_back({c.name, static_cast<int>(c.parameters.size())});
+  out.selection = greedy_selection(list, evaluate, options.score);
+  const std::vector<std::string>& selected = out.selection.selected;
+  if (selected.empty()) {
+    out.held_out_after = out.held_out_before;
+  } else if (selected.size() == 1 &&
+             std::any_of(out.ranking.begin(), out.ranking.end(), [&](const RankedEffect& r) {
+               return r.effect == selected.front() && r.confirmed;
+             })) {
+    out.held_out_after =
+        *std::find_if(out.ranking.begin(), out.ranking.end(), [&](const RankedEffect& r) {
+           return r.effect == selected.front();
+         })->confirmed;
+  } else {
+    // The selected set jointly at its fit on all the data, simulated.
+    const PointPrediction p = simulate(natural(selected, fit_all(selected)));
+    ++out.simulations;
+    out.held_out_after = group_gaps(with_simulation(obs, baseline, p.predicted), groups);
+  }
+  out.verdict = final_verdict(part1, out.held_out_after, options.score.alpha);
+  return out;
+}
+
+nlohmann::json to_json(const RankedEffect& r) {
+  auto gaps = [](const std::vector<GroupGap>& v) {
+    nlohmann::json j = nlohmann::json::object();
+    for (const GroupGap& g : v)
+      j[g.group] = g.gap;
+    return j;
+  };
+  nlohmann::json j = {{"effect", r.effect},
+                      {"score", r.score.score},
+                      {"score_sd", r.score.score_sd},
+                      {"params", r.params},
+                      {"params_sd", r.params_sd},
+                      {"gap_before", gaps(r.gap_before)},
+                      {"gap_after", gaps(r.gap_after)},
+                      {"runs", r.runs}};
+  j["confirmed"] = r.confirmed ? gaps(*r.confirmed) : nlohmann::json(nullptr);
+  return j;
+}
+
+} // namespace demcal::diagnosis

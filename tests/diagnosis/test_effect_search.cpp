@@ -1,0 +1,200 @@
+// The effect search of part 2 (effect_search.hpp, Eqs. 7-8) on an analytic model whose answers
+// are known: data from a truth with a rate-dependent bias, a calibrated model without it, and
+// candidates that are the right effect, a wrong one the calibration data refute, and one that
+// changes nothing. The right effect ranks first with its truth's parameter, is the only one
+// selected, and explains the gap; the star surrogate interpolates a quadratic exactly.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <map>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "demcal/diagnosis/effect_search.hpp"
+#include "demcal/diagnosis/observations.hpp"
+#include "helpers.hpp"
+
+using namespace demcal::diagnosis;
+using demcal::diagnosis::testing::input_error;
+
+namespace {
+
+// Flow energies at four tip speeds, three observations each (E_T and two segments); the model
+// without the effect predicts S, the truth D = S (1 + beta ln(100 / v)) with beta = 0.3 and
+// 1 % noise, measured with u_meas = 1 %.
+struct Case {
+  std::vector<Observation> obs;
+  std::vector<double> x; // ln(100 / v) per observation
+  std::vector<std::size_t> calibration, held_out;
+  std::vector<Fold> folds;
+  std::vector<Group> groups;
+  GapSummary part1;
+};
+
+Case rate_case() {
+  Case c;
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  const double speeds[] = {100, 70, 40, 10};
+  std::size_t i = 0;
+  for (double v : speeds) {
+    Group g{"ft4/P/E@" + std::to_string(static_cast<int>(v)), {}};
+    for (int k = 0; k < 3; ++k, ++i) {
+      Observation o;
+      o.id = ft4_segment_id("P", v, 10.0 * k, 10.0 * (k + 1));
+      o.predicted = 100.0 + 20.0 * k;
+      const double x = std::log(100.0 / v);
+      o.measured = o.predicted * (1.0 + 0.3 * x) * (1.0 + noise(rng));
+      o.u_meas = 0.01 * o.measured;
+      o.block = "ft4/P@" + std::to_string(static_cast<int>(v));
+      c.obs.push_back(o);
+      c.x.push_back(x);
+      g.members.push_back(i);
+      (v == 100 ? c.calibration : c.held_out).push_back(i);
+    }
+    if (v != 100) c.groups.push_back(g);
+  }
+  // Leave one held-out group out in turn.
+  for (const Group& g : c.groups) {
+    Fold f;
+    f.test_group = g.name;
+    f.test = g.members;
+    for (std::size_t j : c.held_out)
+      if (std::find(g.members.begin(), g.members.end(), j) == g.members.end()) f.fit.push_back(j);
+    c.folds.push_back(f);
+  }
+  std::vector<Observation> held;
+  std::vector<Group> local;
+  for (std::size_t j : c.held_out)
+    held.push_back(c.obs[j]);
+  for (std::size_t gi = 0; gi < c.groups.size(); ++gi)
+    local.push_back({c.groups[gi].name, {3 * gi, 3 * gi + 1, 3 * gi + 2}});
+  c.part1 = compute_gap(held, local);
+  return c;
+}
+
+std::vector<SearchCandidate> candidates() {
+  return {{"offset", {{"shift", -0.5, 0.5}}},
+          {"rate", {{"beta", 0.0, 1.0}}},
+          {"inert", {{"a", 0.0, 1.0}, {"b", -1.0, 1.0}}}};
+}
+
+/// The analytic model: the effects' changes of S at these parameters.
+PointPrediction simulate(const Case& c,
+                         const std::map<std::string, std::map<std::string, double>>& effects,
+                         int& calls) {
+  ++calls;
+  PointPrediction p;
+  for (std::size_t i = 0; i < c.obs.size(); ++i) {
+    double s = c.obs[i].predicted;
+    if (auto e = effects.find("rate"); e != effects.end()) s *= 1.0 + e->second.at("beta") * c.x[i];
+    if (auto e = effects.find("offset"); e != effects.end()) s *= 1.0 + e->second.at("shift");
+    p.predicted.push_back(s);
+  }
+  p.runs = {static_cast<std::int64_t>(calls)};
+  return p;
+}
+
+std::vector<double> baseline(const Case& c) {
+  std::vector<double> b;
+  for (const Observation& o : c.obs)
+    b.push_back(o.predicted);
+  return b;
+}
+
+} // namespace
+
+TEST_CASE("the star surrogate interpolates a separable quadratic exactly", "[search]") {
+  // Delta(t) = 1 + 2 t0 - t1 + 3 t0^2 + 0.5 t1^2 at the five star points; one observation is
+  // undefined (a NaN at one point).
+  auto f = [](double t0, double t1) { return 1 + 2 * t0 - t1 + 3 * t0 * t0 + 0.5 * t1 * t1; };
+  std::vector<std::vector<double>> delta;
+  for (const std::vector<double>& t : star_design(2)) {
+    delta.push_back({f(t[0], t[1]), t[0] > 0 ? std::nan("") : 1.0});
+  }
+  REQUIRE(delta.size() == 5);
+  const StarSurrogate s(2, delta);
+  CHECK(s.defined(0));
+  CHECK_FALSE(s.defined(1));
+  for (double t0 : {-1.0, -0.3, 0.0, 0.7})
+    for (double t1 : {-0.6, 0.2, 1.0})
+      CHECK(s.delta(0, {t0, t1}) == Approx(f(t0, t1)).epsilon(1e-12));
+  const SearchCandidate c{"e", {{"p", 2.0, 4.0}, {"q", -1.0, 1.0}}};
+  const auto values = decode(c, {0.5, -1.0});
+  CHECK(values.at("p") == Approx(3.5));
+  CHECK(values.at("q") == Approx(-1.0));
+}
+
+TEST_CASE("the right effect ranks first with its truth's parameter and explains the gap",
+          "[search]") {
+  const Case c = rate_case();
+  REQUIRE(c.part1.significant_global);
+  int calls = 0;
+  const EffectSearch r =
+      search_effects(c.obs, c.calibration, c.held_out, c.folds, c.groups, c.part1, candidates(),
+                     baseline(c), [&](const auto& effects) { return simulate(c, effects, calls); });
+  // Star designs (3 + 3 + 5 points), three confirmations, and no joint simulation: one effect.
+  CHECK(r.simulations == 14);
+  CHECK(calls == 14);
+  REQUIRE(r.ranking.size() == 3);
+  CHECK(r.ranking[0].effect == "rate");
+  // The surrogate of an effect linear in beta is exact, so the fit finds the truth's beta to the
+  // noise's precision.
+  CHECK(r.ranking[0].params.at("beta") == Approx(0.3).margin(0.02));
+  CHECK(r.ranking[0].params_sd.at("beta") < 0.02);
+  CHECK(r.ranking[0].score.score > 100.0);
+  // The offset cannot move the held-out data without breaking the calibration data: it is
+  // fitted near 0 and scores below the right effect; the inert one scores its penalty, -2 k.
+  CHECK(r.ranking[1].effect == "offset");
+  CHECK(r.ranking[1].score.score < r.ranking[0].score.score);
+  CHECK(r.ranking[2].effect == "inert");
+  CHECK(r.ranking[2].score.score == Approx(-4.0));
+  for (const RankedEffect& e : r.ranking)
+    CHECK(e.confirmed.has_value());
+  for (const GroupGap& g : r.ranking[0].gap_after)
+    CHECK(std::abs(g.z) < 3.0);
+  REQUIRE(r.selection.selected == std::vector<std::string>{"rate"});
+  CHECK(r.verdict.verdict == "explained");
+  for (std::size_t g = 0; g < r.held_out_after.size(); ++g)
+    CHECK(std::abs(r.held_out_after[g].gap) < std::abs(r.held_out_before[g].gap));
+  const nlohmann::json j = to_json(r.ranking[0]);
+  for (const char* key : {"effect", "score", "score_sd", "params", "gap_before", "gap_after"})
+    CHECK(j.contains(key));
+}
+
+TEST_CASE("a gap no candidate removes stays not explained", "[search]") {
+  const Case c = rate_case();
+  int calls = 0;
+  const std::vector<SearchCandidate> wrong = {{"offset", {{"shift", -0.5, 0.5}}},
+                                              {"inert", {{"a", 0.0, 1.0}}}};
+  const EffectSearch r =
+      search_effects(c.obs, c.calibration, c.held_out, c.folds, c.groups, c.part1, wrong,
+                     baseline(c), [&](const auto& effects) { return simulate(c, effects, calls); });
+  CHECK(r.verdict.verdict == "not_explained");
+  CHECK_FALSE(r.verdict.remaining.empty());
+}
+
+TEST_CASE("the effect search refuses bad candidates and a split without folds", "[search]") {
+  const Case c = rate_case();
+  int calls = 0;
+  auto run = [&](const std::vector<SearchCandidate>& list, const std::vector<Fold>& folds) {
+    search_effects(c.obs, c.calibration, c.held_out, folds, c.groups, c.part1, list, baseline(c),
+                   [&](const auto& effects) { return simulate(c, effects, calls); });
+  };
+  CHECK_THAT(input_error([&] { run({}, c.folds); }), Catch::Contains("at least one candidate"));
+  CHECK_THAT(input_error([&] {
+               run({{"rate", {{"beta", 0, 1}}}, {"rate", {{"beta", 0, 1}}}}, c.folds);
+             }),
+             Catch::Contains("listed twice"));
+  CHECK_THAT(input_error([&] {
+               run({{"rate", {{"beta", 1, 1}}}}, c.folds);
+             }),
+             Catch::Contains("lo < hi"));
+  CHECK_THAT(input_error([&] {
+               run({{"rate", {}}}, c.folds);
+             }),
+             Catch::Contains("1 to 4 parameters"));
+  CHECK_THAT(input_error([&] { run(candidates(), {}); }),
+             Catch::Contains("a fold with a test part"));
+  CHECK(calls == 0);
+}
