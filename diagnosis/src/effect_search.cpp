@@ -136,11 +136,20 @@ std::vector<Observation> with_simulation(const std::vector<Observation>& obs,
   return out;
 }
 
+/// The groups' gaps with Holm's correction over them (as part 1 reports its groups).
 std::vector<GroupGap> group_gaps(const std::vector<Observation>& obs,
-                                 const std::vector<Group>& groups) {
+                                 const std::vector<Group>& groups, double alpha) {
   std::vector<GroupGap> out;
-  for (const Group& g : groups)
+  std::vector<double> p;
+  for (const Group& g : groups) {
     out.push_back(group_gap(obs, g));
+    p.push_back(out.back().p);
+  }
+  const std::vector<double> holm = holm_adjust(p);
+  for (std::size_t g = 0; g < out.size(); ++g) {
+    out[g].p_holm = holm[g];
+    out[g].significant = holm[g] < alpha;
+  }
   return out;
 }
 
@@ -260,7 +269,7 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
   std::vector<Group> test_groups;
   for (const Fold& f : folds)
     test_groups.push_back({f.test_group, f.test});
-  const std::vector<GroupGap> before = group_gaps(obs, test_groups);
+  const std::vector<GroupGap> before = group_gaps(obs, test_groups, options.score.alpha);
   std::map<std::vector<std::string>, std::vector<std::vector<Term>>> fold_fits;
   const GapEvaluator evaluate = [&](const std::vector<std::string>& set) {
     if (set.empty()) return before;
@@ -322,12 +331,13 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
       out.ranking.begin(), out.ranking.end(),
       [](const RankedEffect& a, const RankedEffect& b) { return a.score.score > b.score.score; });
   // The best ones confirmed by simulation at their parameters fitted on all the data.
-  out.held_out_before = group_gaps(obs, groups);
+  out.held_out_before = group_gaps(obs, groups, options.score.alpha);
   for (std::size_t k = 0; k < std::min(options.confirm, out.ranking.size()); ++k) {
     RankedEffect& r = out.ranking[k];
     const PointPrediction p = simulate({{r.effect, r.params}});
     ++out.simulations;
-    r.confirmed = group_gaps(with_simulation(obs, baseline, p.predicted), groups);
+    r.confirmed =
+        group_gaps(with_simulation(obs, baseline, p.predicted), groups, options.score.alpha);
     r.runs.insert(r.runs.end(), p.runs.begin(), p.runs.end());
   }
 
@@ -351,7 +361,8 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
     // The selected set jointly at its fit on all the data, simulated.
     const PointPrediction p = simulate(natural(selected, fit_all(selected)));
     ++out.simulations;
-    out.held_out_after = group_gaps(with_simulation(obs, baseline, p.predicted), groups);
+    out.held_out_after =
+        group_gaps(with_simulation(obs, baseline, p.predicted), groups, options.score.alpha);
   }
   out.verdict = final_verdict(part1, out.held_out_after, options.score.alpha);
   return out;
