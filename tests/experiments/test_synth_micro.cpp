@@ -133,3 +133,20 @@ TEST_CASE("The bundled truth files of the twins are valid truths") {
     }
   CHECK(n == 3);
 }
+
+TEST_CASE("The truth cases of the diagnosis benchmark are valid truths") {
+  // bench/diagnosis/run.sh generates its datasets from these; a case that no longer loads would
+  // only fail hours into the suite.
+  int n = 0, with_effect = 0;
+  for (const auto& e : std::filesystem::directory_iterator(std::string(DEMCAL_SOURCE_DIR) +
+                                                           "/bench/diagnosis/cases"))
+    if (e.path().extension() == ".json") {
+      INFO(e.path().string());
+      const Truth t = load_truth(e.path().string());
+      CHECK(t.name == "bench_" + e.path().stem().string());
+      with_effect += !t.effects.empty();
+      ++n;
+    }
+  CHECK(n == 10);
+  CHECK(with_effect == 9); // all but the null case
+}

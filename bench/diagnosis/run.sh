@@ -1,0 +1,97 @@
+#!/usr/bin/env bash
+# The validation suite of the diagnosis (docs/diagnosis.md, "Validation on data whose effect is
+# withheld"): for each truth case in bench/diagnosis/cases/, `demcal synth` generates a dataset
+# under an opaque name (case_<hash>.json) with a neutral "source" on every number, so that nothing
+# in what `demcal diagnose` reads names the truth; diagnose then runs on it without the
+# truth, with the materials' bundled parameter sets as the calibrated model (the truths perturb
+# exactly those), and the script scores what it says against the truth it was not told:
+#   - null: no significant gap (no false alarm);
+#   - one effect of the library: that effect ranked first (top-1) and the verdict;
+#   - two_effects: both effects named;
+#   - out_of_library (a truth-only perturbation): not_explained.
+#
+#   bench/diagnosis/run.sh [CASE ...]        default: every case, in alphabetical order
+#
+# Resumable: every simulation (the truth's and the diagnosis's) is stored in WORK/*.sqlite as
+# it finishes, so the suite can run across several sittings; a finished case recomputes
+# nothing. The data are generated at the truths' preset (micro, overridden by
+# DEMCAL_BENCH_FIDELITY) and diagnosed at the same one, so the model has no discretisation
+# error against its data: u_num is 0 (--u-num 0).
+#
+# Environment: DEMCAL (default build/bin/demcal), DEMCAL_BENCH_WORK (default
+# out/bench_diagnosis), DEMCAL_BENCH_FIDELITY, DEMCAL_BENCH_JOBS (simulations at a time, default
+# 2), DEMCAL_BENCH_CANDIDATES (diagnose --candidates; default: every candidate effect).
+# Writes WORK/results.md (one row per case) and prints it.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/../.." && pwd)
+demcal=${DEMCAL:-$root/build/bin/demcal}
+work=${DEMCAL_BENCH_WORK:-$root/out/bench_diagnosis}
+jobs=${DEMCAL_BENCH_JOBS:-2}
+# Seeds per predicted condition: u_seed is a sample sd, and from 2 replicas it is too uncertain
+# for a test without u_num (the null case alarmed at p < 0.05 with 2).
+replicas=${DEMCAL_BENCH_REPLICAS:-4}
+mkdir -p "$work"
+cases=("$@")
+if [ ${#cases[@]} -eq 0 ]; then
+  for f in "$root"/bench/diagnosis/cases/*.json; do cases+=("$(basename "$f" .json)"); done
+fi
+fidelity_args=()
+[ -n "${DEMCAL_BENCH_FIDELITY:-}" ] && fidelity_args=(--fidelity "$DEMCAL_BENCH_FIDELITY")
+candidate_args=()
+[ -n "${DEMCAL_BENCH_CANDIDATES:-}" ] && candidate_args=(--candidates "$DEMCAL_BENCH_CANDIDATES")
+
+results="$work/results.md"
+{
+  echo "| case | truth's effects | verdict | named | top-1 | score | expected | right | wall [s] |"
+  echo "|---|---|---|---|---|---|---|---|---|"
+} > "$results"
+for c in "${cases[@]}"; do
+  truth="$root/bench/diagnosis/cases/$c.json"
+  [ -f "$truth" ] || { echo "no case $c ($truth)" >&2; exit 2; }
+  # Opaque to the analysis, and the same for a case whichever cases a run names (its stores).
+  opaque="case_$(printf %s "$c" | sha1sum | cut -c1-8)"
+  start=$(date +%s)
+  # The dataset as the analysis sees it: an opaque file name, and a neutral "source" on every
+  # number (the format requires one; synth's default would name the truth file).
+  "$demcal" synth --truth "$truth" --out "$work/$opaque.json" "${fidelity_args[@]}" \
+    --source "validation data" --jobs "$jobs" --db "$work/$c.truth.sqlite" \
+    > "$work/$c.synth.log" 2>&1
+  fidelity=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1])).get('fidelity','quick'))" "$truth")
+  [ -n "${DEMCAL_BENCH_FIDELITY:-}" ] && fidelity=$DEMCAL_BENCH_FIDELITY
+  stroke=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1])).get('ft4',{}).get('stroke_mm',70))" "$truth")
+  # The calibrated model: each material's bundled parameter set (what the truths perturb).
+  params=""
+  for m in $(python3 -c "import json,sys; print(' '.join(json.load(open(sys.argv[1]))['powders']))" "$truth"); do
+    python3 -c "import json,sys; json.dump(json.load(open(sys.argv[1]))['dem_parameters'], open(sys.argv[2],'w'))" \
+      "$root/experiments/data/materials/$m.json" "$work/$opaque.$m.params.json"
+    params+="${params:+,}$m=$work/$opaque.$m.params.json"
+  done
+  "$demcal" diagnose --data "$work/$opaque.json" --parameters "$params" --fidelity "$fidelity" \
+    --stroke "$stroke" --u-num 0 --replicas "$replicas" --jobs "$jobs" --db "$work/$opaque.sqlite" \
+    --out "$work/$opaque.diagnosis" "${candidate_args[@]}" > "$work/$opaque.log" 2>&1
+  wall=$(($(date +%s) - start))
+  python3 - "$truth" "$work/$opaque.diagnosis/diagnosis.json" "$c" "$wall" >> "$results" <<'PY'
+import json, sys
+truth = json.load(open(sys.argv[1])); d = json.load(open(sys.argv[2]))
+case, wall = sys.argv[3], sys.argv[4]
+effects = sorted(truth.get("effects", {}))
+named = d.get("effects_named", [])
+ranking = d.get("ranking", [])
+top = ranking[0]["effect"] if ranking else "-"
+score = "%.3g +- %.2g" % (ranking[0]["score"], ranking[0]["score_sd"]) if ranking else "-"
+verdict = d["verdict"]
+if not effects:
+    expected, right = "no_significant_gap", verdict == "no_significant_gap"
+elif case == "out_of_library":
+    expected, right = "not_explained", verdict == "not_explained"
+elif len(effects) > 1:
+    expected, right = "both named", set(effects) <= set(named)
+else:
+    expected, right = "top-1 " + effects[0], top == effects[0]
+print("| %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
+    case, ", ".join(effects) or "none", verdict, ", ".join(named) or "-", top, score, expected,
+    "yes" if right else "no", wall))
+PY
+  tail -n 1 "$results"
+done
+cat "$results"
