@@ -378,7 +378,10 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   // A batch of one simulator's runs on the executor the options give (MPI worker ranks), else on
   // o.jobs threads here.
   auto evaluate = [&](const calibration::Simulator& sim, const nlohmann::json& source,
-                      const std::vector<calibration::BatchRun>& batch) {
+                      const std::vector<std::int64_t>& seeds, const std::string& role) {
+    std::vector<calibration::BatchRun> batch;
+    for (std::int64_t seed : seeds)
+      batch.push_back({{}, seed, role});
     const calibration::SimulatorSource described{&sim, source};
     std::unique_ptr<calibration::Executor> executor;
     if (o.executors) executor = o.executors(&described);
@@ -403,10 +406,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
                              {"threads", 1}};
     if (!effects.empty()) source["effects"] = effects;
     const auto sim = registry.make(JsonNode(source, "diagnose: FT4 " + c.material));
-    std::vector<calibration::BatchRun> batch;
-    for (std::int64_t seed : seeds)
-      batch.push_back({{}, seed, role});
-    for (const calibration::BatchOutcome& b : evaluate(*sim, source, batch)) {
+    for (const calibration::BatchOutcome& b : evaluate(*sim, source, seeds, role)) {
       runs.push_back(b.id);
       if (b.status != db::RunStatus::done) continue;
       sink[ft4_energy_id(c.material, c.tip_speed)].push_back(b.scalars.at("E_T"));
@@ -442,10 +442,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     for (const auto& [material, set] : sets)
       j["materials"][material] = {{"params", experiments::to_json(set)}};
     const auto sim = kind.make(JsonNode(j, "diagnose mixer"));
-    std::vector<calibration::BatchRun> batch;
-    for (std::int64_t seed : run_seeds)
-      batch.push_back({{}, seed, role});
-    for (const calibration::BatchOutcome& b : evaluate(*sim, j, batch)) {
+    for (const calibration::BatchOutcome& b : evaluate(*sim, j, run_seeds, role)) {
       runs.push_back(b.id);
       if (b.status != db::RunStatus::done) continue;
       for (const Observation& ob : m.obs) {
