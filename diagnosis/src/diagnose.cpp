@@ -343,6 +343,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       s.design = o.design;
       s.refine = o.refine;
       s.tolerance_percent = o.tolerance_percent;
+      s.stroke_mm = o.stroke_mm; // the data's stroke: E_T of a shorter stroke is another target
       const nlohmann::json doc = experiments::ft4_campaign_document(mf, meas, s);
       calibration::CampaignFile file =
           calibration::parse_campaign(doc, "diagnose: calibrate " + name, registry);

@@ -105,11 +105,14 @@ nlohmann::json ft4_campaign_document(const MaterialFile& material, const Ft4Meas
     targets.push_back(
         {{"response", "bulk_density"}, {"measured", data.bulk_density}, {"weight", 1.0}});
   }
-  return {{"simulator",
-           {{"kind", "ft4"},
-            {"material", material.name},
-            {"fidelity", s.fidelity},
-            {"tip_speed_mm_s", data.tip_speed * 1e3}}},
+  nlohmann::json simulator = {{"kind", "ft4"},
+                              {"material", material.name},
+                              {"fidelity", s.fidelity},
+                              {"tip_speed_mm_s", data.tip_speed * 1e3}};
+  // Only a shorter stroke is written: the instrument's 70 mm is the simulator's default, and a
+  // campaign document without the key keeps the identity of the campaigns stored before it.
+  if (s.stroke_mm != 70.0) simulator["stroke_mm"] = s.stroke_mm;
+  return {{"simulator", simulator},
           {"factors", factors},
           {"design", s.design},
           {"surrogate", s.surrogate},

@@ -63,6 +63,9 @@ struct CalibrateSettings {
   double tolerance_percent = 3.0;
   std::int64_t seed = 1;
   bool bulk_density_target = true; // match the split bed's bulk density as well as E_T
+  /// The test's stroke [mm]: the data's (70 for the instrument; shorter only for data
+  /// synthesised with the same stroke, as diagnose --stroke).
+  double stroke_mm = 70.0;
 };
 
 /// The campaign document (the format of `demcal campaigns run --config`, docs/calibration.md):
