@@ -30,15 +30,16 @@ const char* kNullTruth = R"({
 TEST_CASE("diagnose finds no significant gap on synthetic data from the calibrated model itself") {
   demcal::testing::TempDir dir;
   write_text(dir.file("truth.json"), kNullTruth);
-  const auto s =
-      run_demcal({"synth", "--truth", dir.file("truth.json"), "--out", dir.file("d.json")});
+  const auto s = run_demcal(
+      {"synth", "--truth", dir.file("truth.json"), "--out", dir.file("d.json"), "--jobs", "2"});
   REQUIRE(s.rc == 0);
   // The calibrated set is the truth's own: the material's default parameter set.
   demcal::experiments::save_parameters(demcal::experiments::load_material("P_5").defaults,
                                        dir.file("p5.json"));
-  const auto r = run_demcal({"diagnose", "--data", dir.file("d.json"), "--parameters",
-                             "P_5=" + dir.file("p5.json"), "--fidelity", "micro", "--stroke", "15",
-                             "--db", dir.file("s.sqlite"), "--out", dir.file("out")});
+  const auto r =
+      run_demcal({"diagnose", "--data", dir.file("d.json"), "--parameters",
+                  "P_5=" + dir.file("p5.json"), "--fidelity", "micro", "--stroke", "15", "--db",
+                  dir.file("s.sqlite"), "--out", dir.file("out"), "--jobs", "2"});
   INFO(r.out << r.err);
   REQUIRE(r.rc == 0);
   const nlohmann::json d = nlohmann::json::parse(slurp(dir.file("out/diagnosis.json")));

@@ -41,12 +41,18 @@ TEST_CASE("synth writes a deterministic dataset of the real format without a tra
   const std::string truth = dir.file("truth.json");
   write_text(truth, kTruth);
   const std::string bundle = dir.file("data.json");
-  const auto a = run_demcal({"synth", "--truth", truth, "--out", bundle});
+  // Two simulations at a time, each stored as it finishes.
+  const auto a = run_demcal(
+      {"synth", "--truth", truth, "--out", bundle, "--jobs", "2", "--db", dir.file("s.sqlite")});
   INFO(a.out << a.err);
   REQUIRE(a.rc == 0);
-  // Deterministic: the same truth and seed into a directory gives the same documents.
-  const auto b = run_demcal({"synth", "--truth", truth, "--out", dir.file("as_dir")});
+  CHECK(a.out.find("0 of 5 simulations served from it") != std::string::npos);
+  // The same truth and seed into a directory gives the same documents, every simulation served
+  // from the store (the byte-identical recomputation on another executor is test_cluster_mpi's).
+  const auto b = run_demcal(
+      {"synth", "--truth", truth, "--out", dir.file("as_dir"), "--db", dir.file("s.sqlite")});
   REQUIRE(b.rc == 0);
+  CHECK(b.out.find("5 of 5 simulations served from it") != std::string::npos);
   const nlohmann::json all = nlohmann::json::parse(slurp(bundle));
   CHECK(all["format"] == "demcal-dataset");
   REQUIRE(all["documents"].size() == 3);
