@@ -270,9 +270,13 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
   for (const Fold& f : folds)
     test_groups.push_back({f.test_group, f.test});
   const std::vector<GroupGap> before = group_gaps(obs, test_groups, options.score.alpha);
+  // Per set evaluated: each fold's fit and the test groups' gaps with it. The greedy selection's
+  // first step asks again for the sets the ranking evaluated: they are fitted once.
   std::map<std::vector<std::string>, std::vector<std::vector<Term>>> fold_fits;
+  std::map<std::vector<std::string>, std::vector<GroupGap>> fold_gaps;
   const GapEvaluator evaluate = [&](const std::vector<std::string>& set) {
     if (set.empty()) return before;
+    if (const auto it = fold_gaps.find(set); it != fold_gaps.end()) return it->second;
     std::vector<GroupGap> after;
     std::vector<std::vector<Term>> fits;
     for (std::size_t f = 0; f < folds.size(); ++f) {
@@ -282,6 +286,7 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
       fits.push_back(std::move(terms));
     }
     fold_fits[set] = std::move(fits);
+    fold_gaps[set] = after;
     return after;
   };
   const std::vector<std::size_t> all_data = merged(calibration, held_out);
