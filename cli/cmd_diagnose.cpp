@@ -1,6 +1,7 @@
 // demcal diagnose --data FILE|DIR [--material M | --calibration ID] [--parameters M=FILE]
 //   [--holdout SPEC] [--fidelity F] [--jobs N] [--executor local|mpi] [--db FILE] [--out DIR]
-//   [--replicas N] [--input-samples N] [--u-num F] [--candidates LIST|none] [--test-split SPEC]:
+//   [--replicas N] [--input-samples N] [--u-num F] [--candidates LIST|none] [--test-split SPEC]
+//   [--no-base-refit]:
 //   where the sim-to-real gap lies and which candidate effect explains it
 //   (diagnosis/diagnose.hpp, docs/diagnosis.md; --executor mpi: docs/cluster.md). Parsing,
 //   wiring and printing only.
@@ -25,7 +26,7 @@ const char* kUsage =
     "[--holdout SPEC] [--fidelity quick] [--jobs N] [--executor local|mpi] [--db FILE] "
     "[--out DIR] [--replicas N] "
     "[--input-samples N] [--u-num FRACTION] [--stroke MM] [--candidates EFFECT,...|none] "
-    "[--test-split SPEC]";
+    "[--test-split SPEC] [--no-base-refit]";
 
 } // namespace
 
@@ -46,6 +47,7 @@ int cmd_diagnose(Args& args) {
   const auto stroke = args.value("--stroke");
   const auto candidates = args.value("--candidates");
   o.test_split = args.value("--test-split", "");
+  o.refit_base = !args.flag("--no-base-refit");
   args.finish();
   if (candidates) {
     o.candidates = std::vector<std::string>();

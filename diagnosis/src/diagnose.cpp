@@ -220,7 +220,34 @@ struct Calibrated {
   Ft4Parameters parameters;
   std::string source;
   std::optional<db::CampaignId> campaign;
+  /// Calibration ranges of the factors (the material file's; empty for a material without one).
+  std::map<std::string, std::pair<double, double>> ranges;
 };
+
+/// Half-width of a base parameter's refit box as a fraction of its calibration range (a quarter:
+/// the calibrated value is trusted to that much, the effect may move it no further).
+constexpr double kBaseShiftFraction = 0.25;
+
+/// The set with part 2's base-parameter shifts applied: factor f moves by t times a quarter of
+/// its calibration range [lo, hi] (t the coded shift of effect_search.hpp in [-1, 1]; without a
+/// range, a quarter of the calibrated value), clipped to the range and to the physical one.
+Ft4Parameters shifted(const Calibrated& c, const std::map<std::string, double>& shifts) {
+  Ft4Parameters p = c.parameters;
+  for (const auto& [factor, t] : shifts) {
+    const double v = experiments::get_parameter(p, factor);
+    double lo = -std::numeric_limits<double>::infinity(), hi = -lo, width = std::abs(v);
+    if (const auto it = c.ranges.find(factor); it != c.ranges.end()) {
+      lo = it->second.first;
+      hi = it->second.second;
+      width = hi - lo;
+    }
+    double value = std::clamp(v + t * kBaseShiftFraction * width, lo, hi);
+    // The ratios chi and psi are at most 1 (NOTES.md section 3); friction is positive.
+    if (factor == "chi" || factor == "psi") value = std::min(value, 1.0);
+    experiments::set_parameter(p, factor, std::max(value, 0.0));
+  }
+  return p;
+}
 
 } // namespace
 
@@ -366,6 +393,9 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       c.campaign = sum.campaign;
     }
     c.parameters.material = name;
+    if (const std::vector<std::string> known = experiments::material_names();
+        std::find(known.begin(), known.end(), name) != known.end())
+      c.ranges = experiments::load_material(name).ranges;
     cal[name] = c;
   }
 
@@ -624,6 +654,9 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       SearchCandidate c{name, {}};
       for (const experiments::EffectParameter& p : def.params)
         if (p.name.rfind("reference_", 0) != 0) c.parameters.push_back({p.name, p.lo, p.hi});
+      if (o.refit_base)
+        for (const std::string& factor : def.interacts_with)
+          c.parameters.push_back({factor, -1.0, 1.0, true});
       candidates.push_back(std::move(c));
     }
     std::vector<Group> held_groups;
@@ -645,23 +678,36 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
         [&](const std::map<std::string, std::map<std::string, double>>& effects) {
           nlohmann::json ft4_effects = nlohmann::json::object(),
                          mixer_effects = nlohmann::json::object();
-          for (const auto& [name, params] : effects) {
+          // Base-parameter shifts of several effects add, as their Delta_i do (Eq. 7).
+          std::map<std::string, double> shifts;
+          const std::string prefix = kBasePrefix;
+          for (const auto& [name, all_params] : effects) {
+            std::map<std::string, double> params;
+            for (const auto& [key, value] : all_params)
+              if (key.rfind(prefix, 0) == 0)
+                shifts[key.substr(prefix.size())] += value;
+              else
+                params[key] = value;
             if (experiments::effect_acts_on(name, experiments::EffectTarget::ft4))
               ft4_effects[name] = params;
             if (experiments::effect_acts_on(name, experiments::EffectTarget::mixer))
               mixer_effects[name] = params;
           }
+          // A shifted base set changes every experiment, whichever the effect acts on.
+          const bool base_moves = std::any_of(shifts.begin(), shifts.end(),
+                                              [](const auto& s) { return s.second != 0.0; });
           const std::size_t first_run = runs.size();
           std::map<std::string, std::vector<double>> sink;
-          if (!ft4_effects.empty())
+          if (!ft4_effects.empty() || base_moves)
             for (const Ft4Condition& c : m.ft4)
-              predict_ft4(c, cal[c.material].parameters, {1}, "effect_search", sink, ft4_effects);
-          if (!mixer_effects.empty())
+              predict_ft4(c, shifted(cal[c.material], shifts), {1}, "effect_search", sink,
+                          ft4_effects);
+          if (!mixer_effects.empty() || base_moves)
             if (const calibration::SimulatorKind* kind = registry.find("mixer"))
               for (const experiments::MixingExperiment* x : m.mixing) {
                 std::map<std::string, Ft4Parameters> sets;
                 for (const experiments::MixingPowder& p : x->powders)
-                  sets[p.material] = cal[p.material].parameters;
+                  sets[p.material] = shifted(cal[p.material], shifts);
                 predict_mixing(*kind, *x, described_files.at(x->name), sets, {1}, "effect_search",
                                sink, mixer_effects);
               }
@@ -709,13 +755,33 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   for (const auto& [name, c] : cal)
     calibrations[name] = {{"source", c.source}, {"parameters", experiments::to_json(c.parameters)}};
   r.wall_time = std::chrono::duration<double>(Clock::now() - start).count();
+  // A ranked effect's refitted base factors as values of each material's set ({material:
+  // {factor: value}}; empty when it refits none).
+  auto base_params = [&](const std::map<std::string, double>& params) {
+    std::map<std::string, double> shifts;
+    const std::string prefix = kBasePrefix;
+    for (const auto& [key, value] : params)
+      if (key.rfind(prefix, 0) == 0) shifts[key.substr(prefix.size())] = value;
+    std::map<std::string, std::map<std::string, double>> out;
+    if (shifts.empty()) return out;
+    for (const auto& [material, c] : cal) {
+      const Ft4Parameters p = shifted(c, shifts);
+      for (const auto& [factor, t] : shifts)
+        out[material][factor] = experiments::get_parameter(p, factor);
+    }
+    return out;
+  };
   nlohmann::json ranking = nlohmann::json::array(), named = nlohmann::json::array();
   nlohmann::json part2 = nlohmann::json(nullptr);
   std::string verdict = gap.verdict;
   if (search) {
     verdict = search->verdict.verdict;
-    for (const RankedEffect& e : search->ranking)
-      ranking.push_back(to_json(e));
+    for (const RankedEffect& e : search->ranking) {
+      nlohmann::json j = to_json(e);
+      const auto refitted = base_params(e.params);
+      j["base_params"] = refitted.empty() ? nlohmann::json::object() : nlohmann::json(refitted);
+      ranking.push_back(std::move(j));
+    }
     named = search->selection.selected;
     nlohmann::json before = nlohmann::json::array(), after = nlohmann::json::array();
     for (const GroupGap& g : search->held_out_before)
@@ -785,6 +851,18 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
         params += " +- ";
         params += fmt_g(e.params_sd.at(name), 2);
       }
+      for (const auto& [material, factors] : base_params(e.params))
+        for (const auto& [factor, v] : factors) {
+          params += "; ";
+          params += material;
+          params += " ";
+          params += factor;
+          params += " refitted to ";
+          params += fmt_g(v, 3);
+          params += " (calibrated ";
+          params += fmt_g(experiments::get_parameter(cal.at(material).parameters, factor), 3);
+          params += ")";
+        }
       md << "| " << e.effect << " | " << fmt_g(e.score.score, 3) << " | "
          << fmt_g(e.score.score_sd, 3) << " | " << params << " | " << (e.confirmed ? "yes" : "no")
          << " |\n";

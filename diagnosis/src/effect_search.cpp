@@ -167,7 +167,7 @@ double sample_sd(const std::vector<double>& v) {
 
 } // namespace
 
-std::vector<std::vector<double>> star_design(std::size_t k) {
+std::vector<std::vector<double>> star_design(std::size_t k, const AxisPairs& pairs) {
   std::vector<std::vector<double>> d(1, std::vector<double>(k, 0.0));
   for (std::size_t j = 0; j < k; ++j)
     for (double s : {-1.0, 1.0}) {
@@ -175,7 +175,26 @@ std::vector<std::vector<double>> star_design(std::size_t k) {
       t[j] = s;
       d.push_back(t);
     }
+  for (const auto& [j, l] : pairs) {
+    DEMCAL_ASSERT(j < k && l < k && j != l, "a pair of two distinct axes of the design");
+    std::vector<double> t(k, 0.0);
+    t[j] = t[l] = 1.0;
+    d.push_back(t);
+  }
   return d;
+}
+
+AxisPairs interaction_pairs(const SearchCandidate& c) {
+  AxisPairs pairs;
+  for (std::size_t j = 0; j < c.parameters.size(); ++j)
+    for (std::size_t l = 0; l < c.parameters.size(); ++l)
+      if (!c.parameters[j].base && c.parameters[l].base) pairs.emplace_back(j, l);
+  return pairs;
+}
+
+int SearchCandidate::own_parameters() const {
+  return static_cast<int>(std::count_if(parameters.begin(), parameters.end(),
+                                        [](const SearchParameter& p) { return !p.base; }));
 }
 
 std::map<std::string, double> decode(const SearchCandidate& c, const std::vector<double>& t) {
@@ -183,18 +202,22 @@ std::map<std::string, double> decode(const SearchCandidate& c, const std::vector
   std::map<std::string, double> out;
   for (std::size_t j = 0; j < t.size(); ++j) {
     const SearchParameter& p = c.parameters[j];
-    out[p.name] = p.lo + 0.5 * (t[j] + 1.0) * (p.hi - p.lo);
+    out[p.base ? kBasePrefix + p.name : p.name] = p.lo + 0.5 * (t[j] + 1.0) * (p.hi - p.lo);
   }
   return out;
 }
 
-StarSurrogate::StarSurrogate(std::size_t k, const std::vector<std::vector<double>>& delta) : k_(k) {
-  DEMCAL_ASSERT(delta.size() == 2 * k + 1, "a star design has 2k + 1 points");
+StarSurrogate::StarSurrogate(std::size_t k, const std::vector<std::vector<double>>& delta,
+                             const AxisPairs& pairs)
+    : k_(k), pairs_(pairs) {
+  DEMCAL_ASSERT(delta.size() == 2 * k + 1 + pairs.size(),
+                "a star design has 2k + 1 points and a corner per pair");
   const std::size_t n = delta.front().size();
   defined_.assign(n, 1);
   a_.assign(n, 0.0);
   b_.assign(n, std::vector<double>(k, 0.0));
   c_.assign(n, std::vector<double>(k, 0.0));
+  d_.assign(n, std::vector<double>(pairs.size(), 0.0));
   for (std::size_t i = 0; i < n; ++i) {
     for (const std::vector<double>& p : delta) {
       DEMCAL_ASSERT(p.size() == n, "star points predicting different observations");
@@ -207,6 +230,10 @@ StarSurrogate::StarSurrogate(std::size_t k, const std::vector<std::vector<double
       b_[i][j] = 0.5 * (plus - minus);
       c_[i][j] = 0.5 * (plus + minus) - a_[i];
     }
+    for (std::size_t q = 0; q < pairs.size(); ++q) {
+      const auto [j, l] = pairs[q];
+      d_[i][q] = delta[2 * k + 1 + q][i] - delta[2 + 2 * j][i] - delta[2 + 2 * l][i] + a_[i];
+    }
   }
 }
 
@@ -215,6 +242,8 @@ double StarSurrogate::delta(std::size_t i, const std::vector<double>& t) const {
   double d = a_.at(i);
   for (std::size_t j = 0; j < k_; ++j)
     d += b_[i][j] * t[j] + c_[i][j] * t[j] * t[j];
+  for (std::size_t q = 0; q < pairs_.size(); ++q)
+    d += d_[i][q] * t[pairs_[q].first] * t[pairs_[q].second];
   return d;
 }
 
@@ -230,8 +259,13 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
   for (const SearchCandidate& c : candidates) {
     if (!names.insert(c.name).second)
       throw InputError("candidate effect " + c.name + " is listed twice");
-    if (c.parameters.empty() || c.parameters.size() > 4)
-      throw InputError("candidate effect " + c.name + " must search 1 to 4 parameters");
+    const int own = c.own_parameters();
+    if (own < 1 || own > 4)
+      throw InputError("candidate effect " + c.name + " must search 1 to 4 parameters of its own");
+    for (std::size_t j = 0; j < c.parameters.size(); ++j)
+      if (c.parameters[j].base != (j >= static_cast<std::size_t>(own)))
+        throw InputError("candidate effect " + c.name +
+                         ": its base parameters must follow its own parameters");
     for (const SearchParameter& p : c.parameters)
       if (!(p.lo < p.hi))
         throw InputError("candidate effect " + c.name + ": parameter " + p.name + " needs lo < hi");
@@ -247,7 +281,8 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
   std::map<std::string, std::vector<std::int64_t>> runs;
   for (const SearchCandidate& c : candidates) {
     std::vector<std::vector<double>> delta;
-    for (const std::vector<double>& t : star_design(c.parameters.size())) {
+    const AxisPairs pairs = interaction_pairs(c);
+    for (const std::vector<double>& t : star_design(c.parameters.size(), pairs)) {
       const PointPrediction p = simulate({{c.name, decode(c, t)}});
       ++out.simulations;
       DEMCAL_ASSERT(p.predicted.size() == obs.size(), "a prediction per observation");
@@ -257,7 +292,7 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
       delta.push_back(std::move(d));
       runs[c.name].insert(runs[c.name].end(), p.runs.begin(), p.runs.end());
     }
-    surrogates.emplace(c.name, StarSurrogate(c.parameters.size(), delta));
+    surrogates.emplace(c.name, StarSurrogate(c.parameters.size(), delta, pairs));
   }
   auto terms_of = [&](const std::vector<std::string>& set) {
     std::vector<Term> terms;
@@ -320,8 +355,7 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
     std::vector<double> gaps_after;
     for (const GroupGap& g : r.gap_after)
       gaps_after.push_back(g.gap);
-    r.score = score_effect(gaps_before, gaps_after, u_before, static_cast<int>(c.parameters.size()),
-                           options.score);
+    r.score = score_effect(gaps_before, gaps_after, u_before, c.own_parameters(), options.score);
     r.params = natural({c.name}, fit_all({c.name})).at(c.name);
     std::map<std::string, std::vector<double>> per_fold;
     for (const std::vector<Term>& fit : fold_fits.at({c.name}))
@@ -349,7 +383,7 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
   // Several effects: greedy forward selection on the same folds.
   std::vector<Candidate> list;
   for (const SearchCandidate& c : candidates)
-    list.push_back({c.name, static_cast<int>(c.parameters.size())});
+    list.push_back({c.name, c.own_parameters()});
   out.selection = greedy_selection(list, evaluate, options.score);
   const std::vector<std::string>& selected = out.selection.selected;
   if (selected.empty()) {

@@ -19,9 +19,11 @@ using demcal::diagnosis::testing::input_error;
 
 namespace {
 
-// Flow energies at four tip speeds, three observations each (E_T and two segments); the model
-// without the effect predicts S, the truth D = S (1 + beta ln(100 / v)) with beta = 0.3 and
-// 1 % noise, measured with u_meas = 1 %.
+// Flow energies at four tip speeds, three observations each (E_T and two segments); the truth
+// D = S0 (1 + beta (ln(100 / v) - x0)) with beta = 0.3 and 1 % noise, measured with u_meas = 1 %.
+// The model without the effect is calibrated at 100 mm/s: it predicts S = S0 (1 - beta x0),
+// which is D there. With x0 = 0 (the effect's reference speed is the calibration's) the
+// calibration is right as it stands; with x0 > 0 it has compensated for the missing effect.
 struct Case {
   std::vector<Observation> obs;
   std::vector<double> x; // ln(100 / v) per observation
@@ -31,7 +33,7 @@ struct Case {
   GapSummary part1;
 };
 
-Case rate_case() {
+Case rate_case(double x0 = 0.0) {
   Case c;
   std::mt19937_64 rng(7);
   std::normal_distribution<double> noise(0.0, 0.01);
@@ -42,9 +44,10 @@ Case rate_case() {
     for (int k = 0; k < 3; ++k, ++i) {
       Observation o;
       o.id = ft4_segment_id("P", v, 10.0 * k, 10.0 * (k + 1));
-      o.predicted = 100.0 + 20.0 * k;
+      const double s0 = 100.0 + 20.0 * k;
+      o.predicted = s0 * (1.0 - 0.3 * x0);
       const double x = std::log(100.0 / v);
-      o.measured = o.predicted * (1.0 + 0.3 * x) * (1.0 + noise(rng));
+      o.measured = s0 * (1.0 + 0.3 * (x - x0)) * (1.0 + noise(rng));
       o.u_meas = 0.01 * o.measured;
       o.block = "ft4/P@" + std::to_string(static_cast<int>(v));
       c.obs.push_back(o);
@@ -79,15 +82,23 @@ std::vector<SearchCandidate> candidates() {
           {"inert", {{"a", 0.0, 1.0}, {"b", -1.0, 1.0}}}};
 }
 
-/// The analytic model: the effects' changes of S at these parameters.
+/// The analytic model: the effects' changes of S at these parameters. "rate" and "rate_x0" scale
+/// by 1 + beta (x - x0) (x0 = 0 and x0 of the case); a base shift t of "base:m" (the calibrated
+/// scale) multiplies S by 1 + t / 2, which interacts with the effect's factor.
 PointPrediction simulate(const Case& c,
                          const std::map<std::string, std::map<std::string, double>>& effects,
-                         int& calls) {
+                         int& calls, double x0 = 0.0) {
   ++calls;
   PointPrediction p;
   for (std::size_t i = 0; i < c.obs.size(); ++i) {
     double s = c.obs[i].predicted;
     if (auto e = effects.find("rate"); e != effects.end()) s *= 1.0 + e->second.at("beta") * c.x[i];
+    for (const char* name : {"rate_x0", "rate_x0_refit"})
+      if (auto e = effects.find(name); e != effects.end()) {
+        s *= 1.0 + e->second.at("beta") * (c.x[i] - x0);
+        if (auto m = e->second.find(std::string(kBasePrefix) + "m"); m != e->second.end())
+          s *= 1.0 + 0.5 * m->second;
+      }
     if (auto e = effects.find("offset"); e != effects.end()) s *= 1.0 + e->second.at("shift");
     p.predicted.push_back(s);
   }
@@ -162,6 +173,59 @@ TEST_CASE("the right effect ranks first with its truth's parameter and explains 
     CHECK(j.contains(key));
 }
 
+TEST_CASE("an effect the calibration compensated for is found once its base factor is refitted",
+          "[search]") {
+  // The effect is normalised at 40 mm/s, so it changes the 100 mm/s calibration data too: the
+  // calibration without it has lowered the scale m by the factor 1 - beta x0. Alone, the effect
+  // cannot fit the held-out speeds without breaking the calibration data; with m refitted (a
+  // base parameter, shift t: S (1 + t / 2)) it recovers the truth: beta = 0.3 and
+  // 1 + t / 2 = 1 / (1 - beta x0).
+  const double x0 = std::log(100.0 / 40.0);
+  const Case c = rate_case(x0);
+  REQUIRE(c.part1.significant_global);
+  int calls = 0;
+  const std::vector<SearchCandidate> list = {
+      {"rate_x0", {{"beta", 0.0, 1.0}}},
+      {"rate_x0_refit", {{"beta", 0.0, 1.0}, {"m", -1.0, 1.0, true}}}};
+  CHECK(list[1].own_parameters() == 1);
+  REQUIRE(interaction_pairs(list[1]) == AxisPairs{{0, 1}});
+  const EffectSearch r = search_effects(
+      c.obs, c.calibration, c.held_out, c.folds, c.groups, c.part1, list, baseline(c),
+      [&](const auto& effects) { return simulate(c, effects, calls, x0); });
+  // Star designs of 3 and 2 x 2 + 1 + 1 corner points, two confirmations.
+  CHECK(r.simulations == 3 + 6 + 2);
+  REQUIRE(r.ranking.size() == 2);
+  CHECK(r.ranking[0].effect == "rate_x0_refit");
+  // The change is bilinear in (beta, t), which the corner term makes exact: the fit is the
+  // truth's to the noise and the grid.
+  CHECK(r.ranking[0].params.at("beta") == Approx(0.3).margin(0.02));
+  const double t_truth = 2.0 * (1.0 / (1.0 - 0.3 * x0) - 1.0);
+  CHECK(r.ranking[0].params.at(std::string(kBasePrefix) + "m") == Approx(t_truth).margin(0.03));
+  // The penalty counts the effect's own parameter only: both pay 2.
+  CHECK(r.ranking[0].score.score > r.ranking[1].score.score + 50.0);
+  REQUIRE(r.selection.selected == std::vector<std::string>{"rate_x0_refit"});
+  CHECK(r.verdict.verdict == "explained");
+  REQUIRE(r.ranking[0].confirmed.has_value());
+  for (const GroupGap& g : *r.ranking[0].confirmed)
+    CHECK(std::abs(g.z) < 3.0);
+}
+
+TEST_CASE("the surrogate's corner term is exact for a bilinear change", "[search]") {
+  // Delta(t) = 1 + t0 - 2 t1 + t0^2 + 4 t0 t1 over the design of two axes with the pair (0, 1).
+  auto f = [](double t0, double t1) { return 1 + t0 - 2 * t1 + t0 * t0 + 4 * t0 * t1; };
+  const AxisPairs pairs{{0, 1}};
+  const std::vector<std::vector<double>> design = star_design(2, pairs);
+  REQUIRE(design.size() == 6);
+  CHECK(design.back() == std::vector<double>{1.0, 1.0});
+  std::vector<std::vector<double>> delta;
+  for (const std::vector<double>& t : design)
+    delta.push_back({f(t[0], t[1])});
+  const StarSurrogate s(2, delta, pairs);
+  for (double t0 : {-1.0, -0.4, 0.5})
+    for (double t1 : {-0.8, 0.3, 1.0})
+      CHECK(s.delta(0, {t0, t1}) == Approx(f(t0, t1)).epsilon(1e-12));
+}
+
 TEST_CASE("a gap no candidate removes stays not explained", "[search]") {
   const Case c = rate_case();
   int calls = 0;
@@ -194,6 +258,10 @@ TEST_CASE("the effect search refuses bad candidates and a split without folds", 
                run({{"rate", {}}}, c.folds);
              }),
              Catch::Contains("1 to 4 parameters"));
+  CHECK_THAT(input_error([&] {
+               run({{"rate", {{"m", -1, 1, true}, {"beta", 0, 1}}}}, c.folds);
+             }),
+             Catch::Contains("base parameters must follow"));
   CHECK_THAT(input_error([&] { run(candidates(), {}); }),
              Catch::Contains("a fold with a test part"));
   CHECK(calls == 0);

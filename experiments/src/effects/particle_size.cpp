@@ -19,6 +19,9 @@ EffectDefinition particle_size() {
                "DEM particle radius over the real one: the truth's radius is r / ratio"},
               {"spread", "1", 0.0, 0.0, 0.4,
                "half-width of the uniform radius distribution as a fraction of the radius"}};
+  // Finer or wider-spread particles pack and interlock differently, which a calibration
+  // without the effect has absorbed in the sliding friction.
+  d.interacts_with = {"mu_pp"};
   d.ft4 = [](const EffectValues& v, Ft4Options& o, Ft4Parameters&) {
     o.radius_scale /= v.at("coarse_graining_ratio");
     o.radius_spread = v.at("spread");

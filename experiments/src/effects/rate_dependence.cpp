@@ -47,6 +47,9 @@ EffectDefinition rate_dependence() {
                "kappa of mu_pp ~ 1 + kappa ln(v_ref / v) (velocity-weakening friction)"},
               {"reference_speed_mm_s", "mm/s", 100.0, 1.0, 1000.0,
                "speed at which the parameter set holds unchanged"}};
+  // The effect scales mu_pp away from v_ref; a calibration at other speeds than v_ref has set
+  // mu_pp to an average over them.
+  d.interacts_with = {"mu_pp"};
   d.ft4 = [](const EffectValues& v, Ft4Options& o, Ft4Parameters& p) {
     const std::set<double> speeds(o.sequence.begin(), o.sequence.end());
     if (speeds.size() > 1)

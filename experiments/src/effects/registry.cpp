@@ -193,8 +193,9 @@ void validate_knobs(const std::string& where, double radius_scale, double radius
 
 std::string effect_table_markdown() {
   std::ostringstream out;
-  out << "| effect | role | FT4 | mixer | measurement only | parameters (default, range) |\n"
-      << "|---|---|---|---|---|---|\n";
+  out << "| effect | role | FT4 | mixer | measurement only | parameters (default, range) | "
+         "refit with |\n"
+      << "|---|---|---|---|---|---|---|\n";
   for (const EffectDefinition& d : effect_library()) {
     std::string params;
     for (const EffectParameter& p : d.params) {
@@ -202,9 +203,14 @@ std::string effect_table_markdown() {
       params += p.name;
       params += " (" + fmt_g(p.default_value, 6) + ", " + range_text(p) + ")";
     }
+    std::string refit;
+    for (const std::string& f : d.interacts_with) {
+      if (!refit.empty()) refit += ", ";
+      refit += f;
+    }
     out << "| `" << d.name << "` | " << to_string(d.role) << " | " << (d.ft4 ? "yes" : "no")
         << " | " << (d.mixer ? "yes" : "no") << " | " << (d.measurement_only ? "yes" : "no")
-        << " | " << params << " |\n";
+        << " | " << params << " | " << (refit.empty() ? "-" : refit) << " |\n";
   }
   return out.str();
 }

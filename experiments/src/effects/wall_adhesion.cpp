@@ -21,6 +21,9 @@ EffectDefinition wall_adhesion() {
                "powder-steel surface energy as a multiple of the powder-powder one"},
               {"pull_off_ratio", "1", 1.0, 0.0, 3.0,
                "powder-steel pull-off force f0 as a multiple of the powder-powder one"}};
+  // Adhesion to the blade drags powder along it as a higher blade friction would: a calibration
+  // without the effect has raised psi to match.
+  d.interacts_with = {"psi"};
   d.ft4 = [](const EffectValues& v, Ft4Options& o, Ft4Parameters&) {
     o.steel_adhesion = {v.at("surface_energy_ratio"), v.at("pull_off_ratio")};
   };

@@ -50,6 +50,9 @@ struct DiagnoseOptions {
   /// Part 2's split of the held-out data (--test-split, holdout.hpp's parse_part2_split); empty:
   /// leave one group out.
   std::string test_split;
+  /// Part 2 refits the base factors each candidate interacts with (EffectDefinition::
+  /// interacts_with) together with its own parameters (--no-base-refit: false).
+  bool refit_base = true;
   double segment_mm = 10.0; // depth segments of E_f
   /// FT4 test stroke [mm]; must be the data's (70 mm for the instrument; shorter only for quick
   /// looks and tests on data synthesised with the same stroke).

@@ -20,6 +20,15 @@
 // method from one start would not on the quadratic's several minima). Several effects add their
 // Delta_i (no interaction), fitted jointly by coordinate descent over the effects.
 //
+// A candidate's base parameters (SearchParameter::base) interact with its own: a refitted base
+// factor changes what the effect adds (a multiplicative effect on a shifted set, for one). Each
+// pair (own j, base l) therefore adds the corner t_j = t_l = +1 to the design and a bilinear
+// term to Eq. 7,
+//   Delta_i(t) += sum_(j,l) d_ijl t_j t_l,
+//   d_ijl = Delta_i(e_j + e_l) - Delta_i(e_j) - Delta_i(e_l) + Delta_i(0),
+// which makes the surrogate exact for a change that is bilinear in the two (2k + 1 + k m points
+// for k own and m base parameters).
+//
 // Each fold's test group is then predicted with the fitted effect (the test data never enter the
 // fit), and its gaps before and after are scored by Eq. 5 and 6 (scoring.hpp): the ranking, the
 // greedy selection and the verdict use test data only. The best `confirm` candidates are
@@ -31,6 +40,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "demcal/diagnosis/holdout.hpp"
@@ -40,19 +50,37 @@
 
 namespace demcal::diagnosis {
 
-/// One parameter of a candidate, searched over [lo, hi] (lo < hi).
+/// One parameter of a candidate, searched over [lo, hi] (lo < hi). A `base` parameter is not
+/// the effect's own: it shifts a factor of the calibrated parameter set that the effect
+/// interacts with (EffectDefinition::interacts_with), refitted together with the effect's
+/// parameters (Eq. 8) because the calibration without the effect has pushed it to compensate.
+/// Its value is a coded shift in [lo, hi] = [-1, 1] that the simulator translates per material;
+/// the score's penalty (Eq. 6) counts only the effect's own parameters.
 struct SearchParameter {
   std::string name;
   double lo = 0.0, hi = 1.0;
+  bool base = false;
 };
+
+/// The name under which a base parameter's coded shift reaches the PointSimulator and the
+/// ranking's `params`: kBasePrefix + the factor's name ("base:mu_pp").
+inline constexpr const char* kBasePrefix = "base:";
 
 struct SearchCandidate {
   std::string name;
-  std::vector<SearchParameter> parameters; // 1 to 4
+  std::vector<SearchParameter> parameters; // 1 to 4 of the effect's own, then its base ones
+  /// The effect's own parameters (Eq. 6's k).
+  int own_parameters() const;
 };
 
-/// The star design of Eq. 7 in coded units: the centre, then -1 and +1 on axis 0, 1, ...
-std::vector<std::vector<double>> star_design(std::size_t k);
+/// Pairs of axes (j, l) whose bilinear term Eq. 7 carries.
+using AxisPairs = std::vector<std::pair<std::size_t, std::size_t>>;
+
+/// The star design of Eq. 7 in coded units: the centre, then -1 and +1 on axis 0, 1, ..., then
+/// the corner +1, +1 of each pair.
+std::vector<std::vector<double>> star_design(std::size_t k, const AxisPairs& pairs = {});
+/// The pairs of a candidate: each of its own parameters with each of its base ones.
+AxisPairs interaction_pairs(const SearchCandidate& candidate);
 /// Natural parameter values of a coded point.
 std::map<std::string, double> decode(const SearchCandidate& candidate,
                                      const std::vector<double>& t);
@@ -65,7 +93,8 @@ struct PointPrediction {
 };
 
 /// Simulates the model with the candidate effects switched on at these natural values (effect
-/// name -> parameter name -> value), at the baseline's seed.
+/// name -> parameter name -> value; a base parameter's coded shift under kBasePrefix + factor),
+/// at the baseline's seed.
 using PointSimulator = std::function<PointPrediction(
     const std::map<std::string, std::map<std::string, double>>& effects)>;
 
@@ -75,7 +104,9 @@ using PointSimulator = std::function<PointPrediction(
 class StarSurrogate {
 public:
   StarSurrogate() = default;
-  StarSurrogate(std::size_t k, const std::vector<std::vector<double>>& delta);
+  /// `delta` at the points of star_design(k, pairs), in its order.
+  StarSurrogate(std::size_t k, const std::vector<std::vector<double>>& delta,
+                const AxisPairs& pairs = {});
   std::size_t parameters() const { return k_; }
   bool defined(std::size_t observation) const { return defined_.at(observation) != 0; }
   double delta(std::size_t observation, const std::vector<double>& t) const;
@@ -85,6 +116,8 @@ private:
   std::vector<char> defined_;
   std::vector<double> a_;
   std::vector<std::vector<double>> b_, c_; // [observation][axis]
+  AxisPairs pairs_;
+  std::vector<std::vector<double>> d_; // [observation][pair]
 };
 
 struct EffectSearchOptions {

@@ -52,6 +52,12 @@ struct EffectDefinition {
   /// re-measured with it without new simulation.
   bool measurement_only = false;
   std::vector<EffectParameter> params;
+  /// Factors of the base parameter set (ft4_factor_names()) whose effect on the observables
+  /// overlaps with this effect's: a calibration without the effect has pushed them to
+  /// compensate for it, so the diagnosis refits them together with the effect's parameters
+  /// (docs/diagnosis.md, "Searching the effects"). Empty: the effect leaves what the calibration
+  /// data constrain unchanged, or acts on the measurement only.
+  std::vector<std::string> interacts_with;
   /// Edits of an FT4 run and of a mixer run (the parameter sets as given, before the rescaling to
   /// the preset); empty: the effect does not touch that experiment. InputError when the run
   /// cannot carry the effect.
