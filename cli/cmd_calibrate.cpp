@@ -1,7 +1,7 @@
 // demcal calibrate --material NAME [--data FILE|DIR] [--design pb12|pb20|bbd|ccd|lhs:N]
 //   [--surrogate linear|interaction|quadratic] [--optimizer cobyla|bobyqa|slsqp|direct|ipopt]
 //   [--fidelity quick] [--jobs N] [--executor local|mpi] [--db FILE] [--refine K] [--tolerance 3]
-//   [--out DIR]
+//   [--out DIR] [--stroke MM]
 // Calibrates a material's DEM parameters against its FT4 measurements: the campaign of
 // experiments/ft4_calibration.hpp run by the calibration loop (parsing, wiring, printing only).
 #ifdef DEMCAL_HAVE_EXPERIMENTS
@@ -33,7 +33,7 @@ const char* kUsage =
     "linear|interaction|quadratic] [--optimizer cobyla|bobyqa|slsqp|direct|ipopt] [--fidelity "
     "quick] [--jobs N] [--executor local|mpi] [--db FILE] [--refine K] [--tolerance PERCENT] "
     "[--out DIR] [--seed N] "
-    "[--no-bulk-density] [--json]";
+    "[--no-bulk-density] [--stroke MM] [--json]";
 
 } // namespace
 
@@ -51,6 +51,9 @@ int cmd_calibrate(Args& args) {
   s.tolerance_percent = args.number("--tolerance", s.tolerance_percent, 1e-6, 100.0);
   s.seed = args.integer("--seed", s.seed, 0, (1LL << 62));
   s.bulk_density_target = !args.flag("--no-bulk-density");
+  // A shorter stroke is for quick looks and tests on targets measured at that stroke (E_T of
+  // another stroke is another quantity).
+  s.stroke_mm = args.number("--stroke", s.stroke_mm, 1.0, 80.0);
   const bool json = args.flag("--json");
   const auto out_opt = args.value("--out");
   args.finish();

@@ -26,7 +26,7 @@ const char* kUsage =
     "simulate ft4 --material NAME | --params FILE.json [--tip-speed MM_S] [--fidelity "
     "micro|quick|standard|paper] [--seed N] [--out DIR] [--vtk] [--threads N] [--conditioning] "
     "[--sequence paper|MM_S,MM_S,...] [--split delete|sweep] [--fill N] [--blade FILE.json] "
-    "[--blade-stl FILE.stl] [--export-blade FILE.stl] [--dt-fraction F]";
+    "[--blade-stl FILE.stl] [--export-blade FILE.stl] [--dt-fraction F] [--stroke MM]";
 
 /// On a terminal: one bar redrawn in place with the phase and an ETA for the phase; otherwise one
 /// plain line per phase.
@@ -113,6 +113,7 @@ int cmd_simulate_ft4(Args& args) {
   const auto blade_stl = args.value("--blade-stl");
   const auto export_blade = args.value("--export-blade");
   const double dt_fraction = args.number("--dt-fraction", 0.0, 0.0, 0.3);
+  const double stroke_mm = args.number("--stroke", 70.0, 1.0, 80.0);
   args.finish();
 
   if (material.has_value() == params_file.has_value())
@@ -146,6 +147,7 @@ int cmd_simulate_ft4(Args& args) {
   o.split = split;
   o.fill_pairs = fill;
   o.time_step_fraction = dt_fraction;
+  o.stroke = stroke_mm * 1e-3;
   if (blade_json) {
     const nlohmann::json j = JsonNode::load_file(*blade_json);
     o.blade = experiments::blade_from_json(JsonNode(j, *blade_json));

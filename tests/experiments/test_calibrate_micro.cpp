@@ -1,4 +1,5 @@
-// `demcal calibrate` end to end on the DEM FT4 at the micro preset, as a user runs it: the whole
+// `demcal calibrate` end to end on the DEM FT4 at the micro preset (a 15 mm stroke, against a
+// target measured over the same stroke), as a user runs it: the whole
 // chain (targets, plan, DEM runs, fit, optimum, verification, store, parameter file), a rerun that
 // adds no row, and bad input refused before anything runs.
 #include <catch2/catch.hpp>
@@ -15,7 +16,7 @@ using demcal::testing::run_demcal;
 
 namespace {
 const std::string kTarget =
-    std::string(DEMCAL_SOURCE_DIR) + "/tests/experiments/data/P_32_micro_target.json";
+    std::string(DEMCAL_SOURCE_DIR) + "/tests/experiments/data/P_32_micro_stroke15_target.json";
 } // namespace
 
 TEST_CASE("calibrate P_32 at the micro preset reaches its target", "[integration][calibrate]") {
@@ -23,9 +24,9 @@ TEST_CASE("calibrate P_32 at the micro preset reaches its target", "[integration
   const std::string db = (dir.path() / "cal.sqlite").string();
   const std::string out = (dir.path() / "out").string();
   const std::vector<std::string> args = {
-      "calibrate", "--material",  "P_32", "--fidelity", "micro", "--data",
-      kTarget,     "--tolerance", "10",   "--refine",   "2",     "--jobs",
-      "2",         "--db",        db,     "--out",      out};
+      "calibrate", "--material",  "P_32", "--fidelity", "micro", "--stroke", "15", "--data",
+      kTarget,     "--tolerance", "10",   "--refine",   "2",     "--jobs",   "2",  "--db",
+      db,          "--out",       out};
   const auto p = run_demcal(args);
   INFO(p.out << p.err);
   REQUIRE(p.rc == 0);
@@ -81,5 +82,7 @@ TEST_CASE("calibrate refuses bad input before simulating", "[integration][calibr
   CHECK(rc({"calibrate", "--material", "P_32", "--data", kTarget, "--design", "pb12", "--surrogate",
             "quadratic"}) == 2);
   CHECK(rc({"calibrate", "--material", "P_32", "--data", kTarget, "--fidelity", "huge"}) == 2);
+  CHECK(rc({"calibrate", "--material", "P_32", "--data", kTarget, "--stroke", "0"}) == 2);
+  CHECK(rc({"calibrate", "--material", "P_32", "--data", kTarget, "--stroke", "95"}) == 2);
   CHECK(!std::filesystem::exists(db));
 }
