@@ -9,7 +9,6 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <sstream>
 
 #include "demcal/experiments/materials.hpp"
 #include "demcal/util/error.hpp"
@@ -494,19 +493,6 @@ std::vector<std::string> provenance_lines(const MixingExperiment& x) {
     out.push_back("L*a*b* at " + std::to_string(s.readings.size()) + " points, stop at " +
                   g(s.time_s) + " s: " + s.source);
   return out;
-}
-
-nlohmann::ordered_json load_ordered_json(const std::string& file) {
-  std::ifstream in(file);
-  if (!in) throw InputError(file + ": cannot open file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  try {
-    return nlohmann::ordered_json::parse(ss.str());
-  } catch (const nlohmann::json::exception& e) {
-    // parse_error, and out_of_range for a number no double holds (util's JsonNode::load_file).
-    throw InputError(file + ": invalid JSON: " + e.what());
-  }
 }
 
 void write_file_atomically(const std::string& path, const std::string& text) {

@@ -24,20 +24,32 @@ std::string Range::describe() const {
          (hi_open ? ")" : "]");
 }
 
-nlohmann::json JsonNode::load_file(const std::string& file) {
+namespace {
+
+/// `file` parsed as Json (nlohmann::json or ordered_json); InputError naming the file when it
+/// cannot be opened or is not JSON.
+template <class Json> Json parse_file(const std::string& file) {
   std::ifstream in(file);
   if (!in) throw InputError(file + ": cannot open file");
   std::stringstream ss;
   ss << in.rdbuf();
   try {
-    return nlohmann::json::parse(ss.str());
-  } catch (const nlohmann::json::parse_error& e) {
-    throw InputError(file + ": invalid JSON: " + e.what());
+    return Json::parse(ss.str());
   } catch (const nlohmann::json::exception& e) {
-    // The parser raises out_of_range (406) for a number no double holds, e.g. 1E49117: still
-    // a defect of the user's file, not of demcal.
+    // parse_error, and out_of_range (406) for a number no double holds, e.g. 1E49117: still a
+    // defect of the user's file, not of demcal.
     throw InputError(file + ": invalid JSON: " + e.what());
   }
+}
+
+} // namespace
+
+nlohmann::json JsonNode::load_file(const std::string& file) {
+  return parse_file<nlohmann::json>(file);
+}
+
+nlohmann::ordered_json load_ordered_json(const std::string& file) {
+  return parse_file<nlohmann::ordered_json>(file);
 }
 
 void JsonNode::fail(const std::string& what) const {

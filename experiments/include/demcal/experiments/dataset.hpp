@@ -164,9 +164,6 @@ MixingExperiment find_mixing_experiment(const std::string& file_or_name, bool re
 std::vector<std::string> provenance_lines(const MaterialData& material);
 std::vector<std::string> provenance_lines(const MixingExperiment& experiment);
 
-/// Reads a file as ordered JSON (keeps the key order of hand-written files when a part is
-/// replaced); InputError naming the file on a syntax error.
-nlohmann::ordered_json load_ordered_json(const std::string& file);
 /// Writes text to `path` through a temporary file in the same directory and a rename, so that a
 /// reader never sees a half-written file; InputError naming the path when it cannot be written.
 void write_file_atomically(const std::string& path, const std::string& text);

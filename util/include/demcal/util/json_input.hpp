@@ -31,6 +31,10 @@ struct Range {
   std::string describe() const;
 };
 
+/// Reads a file as ordered JSON (keeps the key order of hand-written files when a part is
+/// replaced); InputError naming the file when it cannot be opened or is not JSON.
+nlohmann::ordered_json load_ordered_json(const std::string& file);
+
 class JsonNode {
 public:
   JsonNode(const nlohmann::json& j, std::string file, std::string path = "")
