@@ -2,7 +2,8 @@
 # Convergence over fidelity presets and repeatability: E_T (mean, SD, coefficient of variation over
 # seeds), particle counts, time steps and wall times for one parameter set at several presets.
 #   bench/ft4/convergence.sh [SEEDS] [PRESETS...]      e.g. bench/ft4/convergence.sh 5 micro quick
-# The quick-preset line is the repeatability figure of docs/ft4.md (CV over 5 seeds).
+# The quick-preset line is the repeatability figure of docs/ft4.md (CV over 5 seeds). Resumable:
+# a run whose summary.json exists in OUT is not simulated again (delete OUT for a fresh study).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 seeds=${1:-5}
@@ -21,6 +22,7 @@ done
 printf '%s\n' "${list[@]}" | xargs -P "$jobs" -L 1 bash -c '
   p=$0; s=$1
   d='"$out"'/${p}_seed${s}
+  [ -f "$d/summary.json" ] && exit 0
   '"$exe"' simulate ft4 --material '"$material"' --fidelity "$p" --seed "$s" --threads 1 \
     --out "$d" > "$d.log" 2>&1 || echo "run $p seed=$s failed (see $d.log)"'
 python3 - "$out" "${presets[@]}" <<'PY'
