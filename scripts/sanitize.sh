@@ -2,7 +2,7 @@
 # Builds demcal with a sanitizer and runs the tests it is meant for (docs/reliability.md):
 #
 #   scripts/sanitize.sh asan   GCC, AddressSanitizer + UndefinedBehaviorSanitizer (leaks included),
-#                              build-asan/, ctest -L 'unit|physics'
+#                              build-asan/, ctest -L 'unit|physics' (less one long bed)
 #   scripts/sanitize.sh tsan   clang 14, ThreadSanitizer with libomp and its Archer tool,
 #                              build-tsan/, the engine tests that run with more than one thread
 #
@@ -41,8 +41,11 @@ asan)
   # Two tests at a time: with a passive OpenMP wait policy a test's idle threads sleep instead
   # of spinning, so a threaded physics test next to another one costs nothing extra, and the
   # instrumented suites take about 40 % less time than one at a time.
-  OMP_WAIT_POLICY=passive ctest --test-dir "$dir" -L 'unit|physics' -j "${DEMCAL_TEST_JOBS:-2}" \
-    --output-on-failure
+  # The 2000-particle EEPA settling test is left out: instrumented it takes 165 s, 2.4 times the
+  # next longest, and runs the same EEPA pair loop, integrator and cell grid as the smaller EEPA
+  # beds that do run here; it runs uninstrumented in the main suite.
+  OMP_WAIT_POLICY=passive ctest --test-dir "$dir" -L 'unit|physics' -E '2000 particles' \
+    -j "${DEMCAL_TEST_JOBS:-2}" --output-on-failure
   echo "sanitize asan: build $((built - start)) s, tests $(($(date +%s) - built)) s"
   ;;
 tsan)

@@ -20,7 +20,8 @@
 #
 # Environment: DEMCAL (default build/bin/demcal), DEMCAL_BENCH_WORK (default
 # out/bench_diagnosis), DEMCAL_BENCH_FIDELITY, DEMCAL_BENCH_JOBS (simulations at a time, default
-# 2), DEMCAL_BENCH_CANDIDATES (diagnose --candidates; default: every candidate effect).
+# 2), DEMCAL_BENCH_CANDIDATES (diagnose --candidates; default: every candidate effect),
+# DEMCAL_BENCH_DIAGNOSE_ARGS (more diagnose options, e.g. --no-base-refit).
 # Writes WORK/results.md (one row per case) and prints it.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
@@ -39,6 +40,9 @@ fidelity_args=()
 [ -n "${DEMCAL_BENCH_FIDELITY:-}" ] && fidelity_args=(--fidelity "$DEMCAL_BENCH_FIDELITY")
 candidate_args=()
 [ -n "${DEMCAL_BENCH_CANDIDATES:-}" ] && candidate_args=(--candidates "$DEMCAL_BENCH_CANDIDATES")
+extra_args=()
+# shellcheck disable=SC2206 # options, one per word
+[ -n "${DEMCAL_BENCH_DIAGNOSE_ARGS:-}" ] && extra_args=($DEMCAL_BENCH_DIAGNOSE_ARGS)
 
 results="$work/results.md"
 {
@@ -68,7 +72,8 @@ for c in "${cases[@]}"; do
   done
   "$demcal" diagnose --data "$work/$opaque.json" --parameters "$params" --fidelity "$fidelity" \
     --stroke "$stroke" --u-num 0 --replicas "$replicas" --jobs "$jobs" --db "$work/$opaque.sqlite" \
-    --out "$work/$opaque.diagnosis" "${candidate_args[@]}" > "$work/$opaque.log" 2>&1
+    --out "$work/$opaque.diagnosis" "${candidate_args[@]}" "${extra_args[@]}" \
+    > "$work/$opaque.log" 2>&1
   wall=$(($(date +%s) - start))
   python3 - "$truth" "$work/$opaque.diagnosis/diagnosis.json" "$c" "$wall" >> "$results" <<'PY'
 import json, sys
