@@ -1,6 +1,7 @@
 // The effect library (experiments/effects.hpp, docs/effects.md) without simulation: the
 // registration table, reading and validation with JSON paths, and that each effect edits exactly
 // the options and parameters it documents and nothing else.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <set>
 #include <string>
@@ -108,7 +109,14 @@ TEST_CASE("The effect library lists every effect of the issue once with its role
       CHECK(p.default_value <= p.hi);
       CHECK(!p.unit.empty());
     }
+    // What the diagnosis refits with the effect: factors of the calibrated set, and none for an
+    // effect on the measurement alone (it cannot have been compensated by the particles).
+    const std::vector<std::string>& factors = ft4_factor_names();
+    for (const std::string& f : d.interacts_with)
+      CHECK(std::find(factors.begin(), factors.end(), f) != factors.end());
+    if (d.measurement_only) CHECK(d.interacts_with.empty());
   }
+  CHECK(find_effect("rate_dependence").interacts_with == std::vector<std::string>{"mu_pp"});
   CHECK(find_effect("chroma_nonlinearity").measurement_only);
   CHECK(find_effect("sampling_depth").measurement_only);
   CHECK_FALSE(find_effect("wall_adhesion").measurement_only);
