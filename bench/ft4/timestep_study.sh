@@ -3,7 +3,8 @@
 # (fractions of the Rayleigh time), mean and SD over seeds, at one preset.
 #   bench/ft4/timestep_study.sh [PRESET] [SEEDS] [FRACTIONS...]
 # e.g. bench/ft4/timestep_study.sh micro 5 0.2 0.1 0.07 0.05
-# Runs JOBS simulations at a time (default: the number of cores), one thread each.
+# Runs JOBS simulations at a time (default: the number of cores), one thread each. Resumable: a
+# run whose summary.json exists in OUT is not simulated again.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 preset=${1:-micro}
@@ -23,6 +24,7 @@ done
 printf '%s\n' "${list[@]}" | xargs -P "$jobs" -L 1 bash -c '
   f=$0; s=$1
   d='"$out"'/dt${f}_seed${s}
+  [ -f "$d/summary.json" ] && exit 0
   '"$exe"' simulate ft4 --material '"$material"' --fidelity '"$preset"' --seed "$s" \
     --dt-fraction "$f" --threads 1 --out "$d" > "$d.log" 2>&1 || echo "run dt=$f seed=$s failed (see $d.log)"'
 python3 - "$out" "${fractions[@]}" <<'PY'
