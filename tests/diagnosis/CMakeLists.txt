@@ -9,15 +9,14 @@ if(TARGET demcal)
   target_compile_definitions(test_diagnose_cli PRIVATE DEMCAL_EXE="$<TARGET_FILE:demcal>")
   add_dependencies(test_diagnose_cli demcal)
 endif()
-# Three micro cases of the validation suite (bench/diagnosis/, docs/diagnosis.md): a null case, one
-# effect and a truth-only perturbation, each synthesised and diagnosed without the truth, with two
-# candidate effects (about 1, 4.5 and 4.5 minutes on 2 cores).
+# The null case of the validation suite (bench/diagnosis/, docs/diagnosis.md): data synthesised
+# from the model itself with noise only, diagnosed without the truth, must show no significant
+# gap (about 2 minutes on 2 cores). The one-effect and out-of-library cases cost 15 to 20 minutes
+# of one core each at the micro preset (the effect search simulates its points one at a time),
+# so they run in the bench suite, not here.
 if(TARGET demcal)
-  foreach(validation_case null rate_dependence out_of_library)
-    add_test(NAME diagnosis:validation_${validation_case}
-      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/validation_case.sh ${validation_case})
-    set_tests_properties(diagnosis:validation_${validation_case} PROPERTIES
-      LABELS integration TIMEOUT 600
-      ENVIRONMENT "DEMCAL=$<TARGET_FILE:demcal>;DEMCAL_BENCH_CANDIDATES=rate_dependence,wall_adhesion")
-  endforeach()
+  add_test(NAME diagnosis:validation_null
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/validation_case.sh null)
+  set_tests_properties(diagnosis:validation_null PROPERTIES LABELS integration TIMEOUT 600
+    ENVIRONMENT "DEMCAL=$<TARGET_FILE:demcal>;DEMCAL_BENCH_CANDIDATES=rate_dependence,wall_adhesion")
 endif()

@@ -2,10 +2,9 @@
 # One case of the diagnosis validation suite (bench/diagnosis/run.sh, docs/diagnosis.md,
 # "Validation on data whose effect is withheld") as a CI test: the case's data are synthesised
 # in a fresh directory, diagnosed without the truth, and the test fails unless the diagnosis
-# says what the truth implies (the results row's "right" column). CI runs the micro cases null,
-# rate_dependence and out_of_library with two candidate effects (rate_dependence and
-# wall_adhesion), each refitting its interacting base factor: without that refit, wall_adhesion
-# outscores rate_dependence on the rate_dependence case's data (4.9 +- 6.0 against 4.4 +- 8.4).
+# says what the truth implies (the results row's "right" column). CI runs the micro case null;
+# rate_dependence and out_of_library pass with the candidates rate_dependence,wall_adhesion
+# (docs/diagnosis.md) but take 15 to 20 minutes each.
 #   tests/diagnosis/validation_case.sh CASE
 # Environment: DEMCAL (the executable), DEMCAL_BENCH_CANDIDATES, DEMCAL_BENCH_DIAGNOSE_ARGS,
 # DEMCAL_BENCH_REPLICAS (as run.sh).
