@@ -406,28 +406,26 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   cs.fidelity = o.fidelity;
   cs.config = {{"diagnose", o.data}, {"fidelity", o.fidelity}};
   const db::CampaignId diag = store.open_campaign(cs);
-  // A batch of one simulator's runs on the executor the options give (MPI worker ranks), else on
-  // o.jobs threads here.
-  auto evaluate = [&](const calibration::Simulator& sim, const nlohmann::json& source,
-                      const std::vector<std::int64_t>& seeds, const std::string& role) {
-    std::vector<calibration::BatchRun> batch;
-    for (std::int64_t seed : seeds)
-      batch.push_back({{}, seed, role});
-    const calibration::SimulatorSource described{&sim, source};
-    std::unique_ptr<calibration::Executor> executor;
-    if (o.executors) executor = o.executors(&described);
-    return calibration::evaluate_batch(sim, store, diag, batch, o.jobs, {}, executor.get());
-  };
   std::map<std::string, std::vector<double>> predicted; // observation id -> replica values
-  // One FT4 condition with a parameter set at the given seeds; each done run's E_T, bulk density
-  // (at 100 mm/s) and E_f segments go to `sink` by observation id.
-  // `effects`: switched on ({name: {param: value}}, part 2's candidates), empty for none.
-  auto predict_ft4 = [&](const Ft4Condition& c, const Ft4Parameters& set,
-                         const std::vector<std::int64_t>& seeds, const std::string& role,
-                         std::map<std::string, std::vector<double>>& sink,
-                         const nlohmann::json& effects = nlohmann::json::object()) {
-    // Built from its "simulator" object, the parameter set inline: the description an MPI
-    // worker rank builds the same simulator from.
+  using Sink = std::map<std::string, std::vector<double>>;
+  // A simulator built from its "simulator" object (the description an MPI worker rank builds the
+  // same simulator from); `described` points into it, so it lives behind a unique_ptr.
+  struct Built {
+    std::unique_ptr<calibration::Simulator> sim;
+    nlohmann::json source;
+    calibration::SimulatorSource described;
+  };
+  auto built = [](std::unique_ptr<calibration::Simulator> sim, nlohmann::json source) {
+    auto b = std::make_unique<Built>();
+    b->sim = std::move(sim);
+    b->source = std::move(source);
+    b->described = {b->sim.get(), b->source};
+    return b;
+  };
+  // One FT4 condition with a parameter set; `effects` switched on ({name: {param: value}}, part
+  // 2's candidates), empty for none. The parameter set travels inline.
+  auto ft4_simulator = [&](const Ft4Condition& c, const Ft4Parameters& set,
+                           const nlohmann::json& effects) {
     nlohmann::json source = {{"kind", "ft4"},
                              {"material", c.material},
                              {"params", experiments::to_json(set)},
@@ -436,60 +434,88 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
                              {"stroke_mm", o.stroke_mm},
                              {"threads", 1}};
     if (!effects.empty()) source["effects"] = effects;
-    const auto sim = registry.make(JsonNode(source, "diagnose: FT4 " + c.material));
-    for (const calibration::BatchOutcome& b : evaluate(*sim, source, seeds, role)) {
-      runs.push_back(b.id);
-      if (b.status != db::RunStatus::done) continue;
-      sink[ft4_energy_id(c.material, c.tip_speed)].push_back(b.scalars.at("E_T"));
-      if (c.tip_speed == 100.0)
-        sink[bulk_density_id(c.material)].push_back(b.scalars.at("bulk_density"));
-      if (auto it = b.curves.find("E_c"); it != b.curves.end())
-        for (const Observation& ob : m.obs) {
-          const ObservationId id = parse_id(ob.id);
-          if (id.kind != Observable::ft4_segment || id.subject != c.material ||
-              id.tip_speed != c.tip_speed)
-            continue;
-          sink[ob.id].push_back(
-              interpolate(it->second, id.depth_to_mm) -
-              (id.depth_from_mm > 0.0 ? interpolate(it->second, id.depth_from_mm) : 0.0));
-        }
-    }
+    auto sim = registry.make(JsonNode(source, "diagnose: FT4 " + c.material));
+    return built(std::move(sim), std::move(source));
   };
-  // One mixing experiment with a parameter set per powder at the given seeds; each done run's
-  // chroma per point, chroma RSD per stop and fill level go to `sink` by observation id.
-  auto predict_mixing = [&](const calibration::SimulatorKind& kind,
-                            const experiments::MixingExperiment& x, const std::string& described,
-                            const std::map<std::string, Ft4Parameters>& sets,
-                            const std::vector<std::int64_t>& run_seeds, const std::string& role,
-                            std::map<std::string, std::vector<double>>& sink,
-                            const nlohmann::json& effects = nlohmann::json::object()) {
+  // A done FT4 run's E_T, bulk density (at 100 mm/s) and E_f segments, by observation id.
+  auto take_ft4 = [&](const Ft4Condition& c, const calibration::BatchOutcome& b, Sink& sink) {
+    sink[ft4_energy_id(c.material, c.tip_speed)].push_back(b.scalars.at("E_T"));
+    if (c.tip_speed == 100.0)
+      sink[bulk_density_id(c.material)].push_back(b.scalars.at("bulk_density"));
+    if (auto it = b.curves.find("E_c"); it != b.curves.end())
+      for (const Observation& ob : m.obs) {
+        const ObservationId id = parse_id(ob.id);
+        if (id.kind != Observable::ft4_segment || id.subject != c.material ||
+            id.tip_speed != c.tip_speed)
+          continue;
+        sink[ob.id].push_back(
+            interpolate(it->second, id.depth_to_mm) -
+            (id.depth_from_mm > 0.0 ? interpolate(it->second, id.depth_from_mm) : 0.0));
+      }
+  };
+  // One mixing experiment with a parameter set per powder (inline: an MPI worker rank builds the
+  // simulator from this object alone).
+  auto mixer_simulator = [&](const calibration::SimulatorKind& kind,
+                             const experiments::MixingExperiment& x, const std::string& described,
+                             const std::map<std::string, Ft4Parameters>& sets,
+                             const nlohmann::json& effects) {
     nlohmann::json j = {{"kind", "mixer"}, {"experiment", described}, {"fidelity", o.fidelity}};
     if (!effects.empty()) j["effects"] = effects;
     std::vector<double> stops;
     for (const experiments::MixingStop& st : x.stops)
       stops.push_back(st.time_s);
     j["stops_s"] = stops;
-    // The sets inline: an MPI worker rank builds the simulator from this object alone.
     for (const auto& [material, set] : sets)
       j["materials"][material] = {{"params", experiments::to_json(set)}};
-    const auto sim = kind.make(JsonNode(j, "diagnose mixer"));
-    for (const calibration::BatchOutcome& b : evaluate(*sim, j, run_seeds, role)) {
-      runs.push_back(b.id);
-      if (b.status != db::RunStatus::done) continue;
-      for (const Observation& ob : m.obs) {
-        const ObservationId id = parse_id(ob.id);
-        if (id.subject != x.name) continue;
-        std::string key;
-        if (id.kind == Observable::chroma)
-          key = "chroma@" + fmt_g(id.time_s, 6) + "s/p" + std::to_string(id.point);
-        else if (id.kind == Observable::rsd)
-          key = "rsd_chroma@" + fmt_g(id.time_s, 6) + "s";
-        else if (id.kind == Observable::fill_level)
-          key = "fill_level";
-        if (auto it = b.scalars.find(key); it != b.scalars.end()) sink[ob.id].push_back(it->second);
-      }
+    auto sim = kind.make(JsonNode(j, "diagnose mixer"));
+    return built(std::move(sim), std::move(j));
+  };
+  // A done mixer run's chroma per point, chroma RSD per stop and fill level, by observation id.
+  auto take_mixing = [&](const experiments::MixingExperiment& x, const calibration::BatchOutcome& b,
+                         Sink& sink) {
+    for (const Observation& ob : m.obs) {
+      const ObservationId id = parse_id(ob.id);
+      if (id.subject != x.name) continue;
+      std::string key;
+      if (id.kind == Observable::chroma)
+        key = "chroma@" + fmt_g(id.time_s, 6) + "s/p" + std::to_string(id.point);
+      else if (id.kind == Observable::rsd)
+        key = "rsd_chroma@" + fmt_g(id.time_s, 6) + "s";
+      else if (id.kind == Observable::fill_level)
+        key = "fill_level";
+      if (auto it = b.scalars.find(key); it != b.scalars.end()) sink[ob.id].push_back(it->second);
     }
   };
+  // The runs of one simulator at the given seeds, on o.executors' executor when there is one,
+  // else o.jobs threads here.
+  auto evaluate = [&](const Built& sim, const std::vector<std::int64_t>& seeds,
+                      const std::string& role) {
+    std::vector<calibration::BatchRun> batch;
+    for (std::int64_t seed : seeds)
+      batch.push_back({{}, seed, role});
+    std::unique_ptr<calibration::Executor> executor;
+    if (o.executors) executor = o.executors(&sim.described);
+    const auto outcomes =
+        calibration::evaluate_batch(*sim.sim, store, diag, batch, o.jobs, {}, executor.get());
+    for (const calibration::BatchOutcome& b : outcomes)
+      runs.push_back(b.id);
+    return outcomes;
+  };
+  auto predict_ft4 = [&](const Ft4Condition& c, const Ft4Parameters& set,
+                         const std::vector<std::int64_t>& seeds, const std::string& role,
+                         Sink& sink) {
+    const auto sim = ft4_simulator(c, set, nlohmann::json::object());
+    for (const calibration::BatchOutcome& b : evaluate(*sim, seeds, role))
+      if (b.status == db::RunStatus::done) take_ft4(c, b, sink);
+  };
+  auto predict_mixing =
+      [&](const calibration::SimulatorKind& kind, const experiments::MixingExperiment& x,
+          const std::string& described, const std::map<std::string, Ft4Parameters>& sets,
+          const std::vector<std::int64_t>& run_seeds, const std::string& role, Sink& sink) {
+        const auto sim = mixer_simulator(kind, x, described, sets, nlohmann::json::object());
+        for (const calibration::BatchOutcome& b : evaluate(*sim, run_seeds, role))
+          if (b.status == db::RunStatus::done) take_mixing(x, b, sink);
+      };
   std::vector<std::int64_t> seeds;
   for (int k = 0; k < o.replicas; ++k)
     seeds.push_back(k + 1);
@@ -674,53 +700,77 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     std::vector<double> baseline;
     for (const Observation& x : all)
       baseline.push_back(predicted.at(x.id).front());
-    const PointSimulator simulate =
-        [&](const std::map<std::string, std::map<std::string, double>>& effects) {
-          nlohmann::json ft4_effects = nlohmann::json::object(),
-                         mixer_effects = nlohmann::json::object();
-          // Base-parameter shifts of several effects add, as their Delta_i do (Eq. 7).
-          std::map<std::string, double> shifts;
-          const std::string prefix = kBasePrefix;
-          for (const auto& [name, all_params] : effects) {
-            std::map<std::string, double> params;
-            for (const auto& [key, value] : all_params)
-              if (key.rfind(prefix, 0) == 0)
-                shifts[key.substr(prefix.size())] += value;
-              else
-                params[key] = value;
-            if (experiments::effect_acts_on(name, experiments::EffectTarget::ft4))
-              ft4_effects[name] = params;
-            if (experiments::effect_acts_on(name, experiments::EffectTarget::mixer))
-              mixer_effects[name] = params;
-          }
-          // A shifted base set changes every experiment, whichever the effect acts on.
-          const bool base_moves = std::any_of(shifts.begin(), shifts.end(),
-                                              [](const auto& s) { return s.second != 0.0; });
-          const std::size_t first_run = runs.size();
-          std::map<std::string, std::vector<double>> sink;
-          if (!ft4_effects.empty() || base_moves)
-            for (const Ft4Condition& c : m.ft4)
-              predict_ft4(c, shifted(cal[c.material], shifts), {1}, "effect_search", sink,
-                          ft4_effects);
-          if (!mixer_effects.empty() || base_moves)
-            if (const calibration::SimulatorKind* kind = registry.find("mixer"))
-              for (const experiments::MixingExperiment* x : m.mixing) {
-                std::map<std::string, Ft4Parameters> sets;
-                for (const experiments::MixingPowder& p : x->powders)
-                  sets[p.material] = shifted(cal[p.material], shifts);
-                predict_mixing(*kind, *x, described_files.at(x->name), sets, {1}, "effect_search",
-                               sink, mixer_effects);
-              }
-          PointPrediction p;
-          for (const Observation& x : all) {
-            const auto it = sink.find(x.id);
-            p.predicted.push_back(it == sink.end() || it->second.empty() ? std::nan("")
-                                                                         : it->second.front());
-          }
-          for (std::size_t k = first_run; k < runs.size(); ++k)
-            p.runs.push_back(runs[k].value);
-          return p;
-        };
+    // Every point's runs go into one batch of several simulators, so that `--jobs` runs (or the
+    // worker ranks of an MPI job) compute the points of a design together.
+    const PointSimulator simulate = [&](const std::vector<EffectPoint>& points) {
+      std::vector<std::unique_ptr<Built>> sims;
+      std::vector<calibration::BatchRun> batch;
+      std::vector<std::size_t> point_of;                                              // per run
+      std::vector<std::function<void(const calibration::BatchOutcome&, Sink&)>> take; // per run
+      auto add = [&](std::size_t point, std::unique_ptr<Built> sim, auto&& taker) {
+        batch.push_back({{}, 1, "effect_search", &sim->described});
+        sims.push_back(std::move(sim));
+        point_of.push_back(point);
+        take.emplace_back(std::forward<decltype(taker)>(taker));
+      };
+      for (std::size_t q = 0; q < points.size(); ++q) {
+        nlohmann::json ft4_effects = nlohmann::json::object(),
+                       mixer_effects = nlohmann::json::object();
+        // Base-parameter shifts of several effects add, as their Delta_i do (Eq. 7).
+        std::map<std::string, double> shifts;
+        const std::string prefix = kBasePrefix;
+        for (const auto& [name, all_params] : points[q]) {
+          std::map<std::string, double> params;
+          for (const auto& [key, value] : all_params)
+            if (key.rfind(prefix, 0) == 0)
+              shifts[key.substr(prefix.size())] += value;
+            else
+              params[key] = value;
+          if (experiments::effect_acts_on(name, experiments::EffectTarget::ft4))
+            ft4_effects[name] = params;
+          if (experiments::effect_acts_on(name, experiments::EffectTarget::mixer))
+            mixer_effects[name] = params;
+        }
+        // A shifted base set changes every experiment, whichever the effect acts on.
+        const bool base_moves = std::any_of(shifts.begin(), shifts.end(),
+                                            [](const auto& sh) { return sh.second != 0.0; });
+        if (!ft4_effects.empty() || base_moves)
+          for (const Ft4Condition& c : m.ft4)
+            add(q, ft4_simulator(c, shifted(cal[c.material], shifts), ft4_effects),
+                [&take_ft4, &c](const calibration::BatchOutcome& b, Sink& sink) {
+                  take_ft4(c, b, sink);
+                });
+        if (!mixer_effects.empty() || base_moves)
+          if (const calibration::SimulatorKind* kind = registry.find("mixer"))
+            for (const experiments::MixingExperiment* x : m.mixing) {
+              std::map<std::string, Ft4Parameters> sets;
+              for (const experiments::MixingPowder& p : x->powders)
+                sets[p.material] = shifted(cal[p.material], shifts);
+              add(q, mixer_simulator(*kind, *x, described_files.at(x->name), sets, mixer_effects),
+                  [&take_mixing, x](const calibration::BatchOutcome& b, Sink& sink) {
+                    take_mixing(*x, b, sink);
+                  });
+            }
+      }
+      std::unique_ptr<calibration::Executor> executor;
+      if (o.executors) executor = o.executors(nullptr);
+      const std::vector<calibration::BatchOutcome> outcomes =
+          calibration::evaluate_batch(store, diag, batch, o.jobs, {}, executor.get());
+      std::vector<Sink> sinks(points.size());
+      std::vector<PointPrediction> out(points.size());
+      for (std::size_t k = 0; k < outcomes.size(); ++k) {
+        runs.push_back(outcomes[k].id);
+        out[point_of[k]].runs.push_back(outcomes[k].id.value);
+        if (outcomes[k].status == db::RunStatus::done) take[k](outcomes[k], sinks[point_of[k]]);
+      }
+      for (std::size_t q = 0; q < points.size(); ++q)
+        for (const Observation& x : all) {
+          const auto it = sinks[q].find(x.id);
+          out[q].predicted.push_back(
+              it == sinks[q].end() || it->second.empty() ? std::nan("") : it->second.front());
+        }
+      return out;
+    };
     say("part 2: searching " + std::to_string(candidates.size()) + " candidate effects over " +
         std::to_string(folds.size()) + " folds");
     search = search_effects(all, final_split.calibrate, final_split.holdout, folds, held_groups,

@@ -276,23 +276,38 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
   DEMCAL_ASSERT(baseline.size() == obs.size(), "a baseline per observation");
 
   EffectSearch out;
-  // The star design of every candidate, simulated once; the surrogates of Eq. 7.
+  // Every point asked for at once is simulated once and counted.
+  auto simulate_all = [&](const std::vector<EffectPoint>& points) {
+    std::vector<PointPrediction> p = simulate(points);
+    DEMCAL_ASSERT(p.size() == points.size(), "a prediction per point");
+    for (const PointPrediction& x : p)
+      DEMCAL_ASSERT(x.predicted.size() == obs.size(), "a prediction per observation");
+    out.simulations += points.size();
+    return p;
+  };
+  // The star designs of every candidate, simulated together; the surrogates of Eq. 7.
+  std::vector<EffectPoint> design_points;
+  std::vector<std::size_t> first_point; // per candidate
+  for (const SearchCandidate& c : candidates) {
+    first_point.push_back(design_points.size());
+    for (const std::vector<double>& t : star_design(c.parameters.size(), interaction_pairs(c)))
+      design_points.push_back({{c.name, decode(c, t)}});
+  }
+  first_point.push_back(design_points.size());
+  const std::vector<PointPrediction> design = simulate_all(design_points);
   std::map<std::string, StarSurrogate> surrogates;
   std::map<std::string, std::vector<std::int64_t>> runs;
-  for (const SearchCandidate& c : candidates) {
+  for (std::size_t e = 0; e < candidates.size(); ++e) {
+    const SearchCandidate& c = candidates[e];
     std::vector<std::vector<double>> delta;
-    const AxisPairs pairs = interaction_pairs(c);
-    for (const std::vector<double>& t : star_design(c.parameters.size(), pairs)) {
-      const PointPrediction p = simulate({{c.name, decode(c, t)}});
-      ++out.simulations;
-      DEMCAL_ASSERT(p.predicted.size() == obs.size(), "a prediction per observation");
+    for (std::size_t q = first_point[e]; q < first_point[e + 1]; ++q) {
       std::vector<double> d(obs.size());
       for (std::size_t i = 0; i < obs.size(); ++i)
-        d[i] = p.predicted[i] - baseline[i];
+        d[i] = design[q].predicted[i] - baseline[i];
       delta.push_back(std::move(d));
-      runs[c.name].insert(runs[c.name].end(), p.runs.begin(), p.runs.end());
+      runs[c.name].insert(runs[c.name].end(), design[q].runs.begin(), design[q].runs.end());
     }
-    surrogates.emplace(c.name, StarSurrogate(c.parameters.size(), delta, pairs));
+    surrogates.emplace(c.name, StarSurrogate(c.parameters.size(), delta, interaction_pairs(c)));
   }
   auto terms_of = [&](const std::vector<std::string>& set) {
     std::vector<Term> terms;
@@ -371,10 +386,15 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
       [](const RankedEffect& a, const RankedEffect& b) { return a.score.score > b.score.score; });
   // The best ones confirmed by simulation at their parameters fitted on all the data.
   out.held_out_before = group_gaps(obs, groups, options.score.alpha);
-  for (std::size_t k = 0; k < std::min(options.confirm, out.ranking.size()); ++k) {
+  const std::size_t confirmed = std::min(options.confirm, out.ranking.size());
+  std::vector<EffectPoint> confirm_points;
+  for (std::size_t k = 0; k < confirmed; ++k)
+    confirm_points.push_back({{out.ranking[k].effect, out.ranking[k].params}});
+  const std::vector<PointPrediction> confirmations =
+      confirm_points.empty() ? std::vector<PointPrediction>() : simulate_all(confirm_points);
+  for (std::size_t k = 0; k < confirmed; ++k) {
     RankedEffect& r = out.ranking[k];
-    const PointPrediction p = simulate({{r.effect, r.params}});
-    ++out.simulations;
+    const PointPrediction& p = confirmations[k];
     r.confirmed =
         group_gaps(with_simulation(obs, baseline, p.predicted), groups, options.score.alpha);
     r.runs.insert(r.runs.end(), p.runs.begin(), p.runs.end());
@@ -398,8 +418,7 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
          })->confirmed;
   } else {
     // The selected set jointly at its fit on all the data, simulated.
-    const PointPrediction p = simulate(natural(selected, fit_all(selected)));
-    ++out.simulations;
+    const PointPrediction p = simulate_all({natural(selected, fit_all(selected))}).front();
     out.held_out_after =
         group_gaps(with_simulation(obs, baseline, p.predicted), groups, options.score.alpha);
   }

@@ -11,9 +11,8 @@ if(TARGET demcal)
 endif()
 # The null case of the validation suite (bench/diagnosis/, docs/diagnosis.md): data synthesised
 # from the model itself with noise only, diagnosed without the truth, must show no significant
-# gap (about 2 minutes on 2 cores). The one-effect and out-of-library cases cost 15 to 20 minutes
-# of one core each at the micro preset (the effect search simulates its points one at a time),
-# so they run in the bench suite, not here.
+# gap (about 2 minutes on 2 cores). The one-effect and out-of-library cases are 75 simulations,
+# 9 minutes each on 2 cores at the micro preset, so they run in the bench suite, not here.
 if(TARGET demcal)
   add_test(NAME diagnosis:validation_null
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/validation_case.sh null)

@@ -106,6 +106,16 @@ PointPrediction simulate(const Case& c,
   return p;
 }
 
+/// The PointSimulator over the analytic model: each point in turn (`calls` counts points).
+PointSimulator batch(const Case& c, int& calls, double x0 = 0.0) {
+  return [&c, &calls, x0](const std::vector<EffectPoint>& points) {
+    std::vector<PointPrediction> out;
+    for (const EffectPoint& p : points)
+      out.push_back(simulate(c, p, calls, x0));
+    return out;
+  };
+}
+
 std::vector<double> baseline(const Case& c) {
   std::vector<double> b;
   for (const Observation& o : c.obs)
@@ -141,9 +151,8 @@ TEST_CASE("the right effect ranks first with its truth's parameter and explains 
   const Case c = rate_case();
   REQUIRE(c.part1.significant_global);
   int calls = 0;
-  const EffectSearch r =
-      search_effects(c.obs, c.calibration, c.held_out, c.folds, c.groups, c.part1, candidates(),
-                     baseline(c), [&](const auto& effects) { return simulate(c, effects, calls); });
+  const EffectSearch r = search_effects(c.obs, c.calibration, c.held_out, c.folds, c.groups,
+                                        c.part1, candidates(), baseline(c), batch(c, calls));
   // Star designs (3 + 3 + 5 points), three confirmations, and no joint simulation: one effect.
   CHECK(r.simulations == 14);
   CHECK(calls == 14);
@@ -189,9 +198,8 @@ TEST_CASE("an effect the calibration compensated for is found once its base fact
       {"rate_x0_refit", {{"beta", 0.0, 1.0}, {"m", -1.0, 1.0, true}}}};
   CHECK(list[1].own_parameters() == 1);
   REQUIRE(interaction_pairs(list[1]) == AxisPairs{{0, 1}});
-  const EffectSearch r = search_effects(
-      c.obs, c.calibration, c.held_out, c.folds, c.groups, c.part1, list, baseline(c),
-      [&](const auto& effects) { return simulate(c, effects, calls, x0); });
+  const EffectSearch r = search_effects(c.obs, c.calibration, c.held_out, c.folds, c.groups,
+                                        c.part1, list, baseline(c), batch(c, calls, x0));
   // Star designs of 3 and 2 x 2 + 1 + 1 corner points, two confirmations.
   CHECK(r.simulations == 3 + 6 + 2);
   REQUIRE(r.ranking.size() == 2);
@@ -231,9 +239,8 @@ TEST_CASE("a gap no candidate removes stays not explained", "[search]") {
   int calls = 0;
   const std::vector<SearchCandidate> wrong = {{"offset", {{"shift", -0.5, 0.5}}},
                                               {"inert", {{"a", 0.0, 1.0}}}};
-  const EffectSearch r =
-      search_effects(c.obs, c.calibration, c.held_out, c.folds, c.groups, c.part1, wrong,
-                     baseline(c), [&](const auto& effects) { return simulate(c, effects, calls); });
+  const EffectSearch r = search_effects(c.obs, c.calibration, c.held_out, c.folds, c.groups,
+                                        c.part1, wrong, baseline(c), batch(c, calls));
   CHECK(r.verdict.verdict == "not_explained");
   CHECK_FALSE(r.verdict.remaining.empty());
 }
@@ -243,7 +250,7 @@ TEST_CASE("the effect search refuses bad candidates and a split without folds", 
   int calls = 0;
   auto run = [&](const std::vector<SearchCandidate>& list, const std::vector<Fold>& folds) {
     search_effects(c.obs, c.calibration, c.held_out, folds, c.groups, c.part1, list, baseline(c),
-                   [&](const auto& effects) { return simulate(c, effects, calls); });
+                   batch(c, calls));
   };
   CHECK_THAT(input_error([&] { run({}, c.folds); }), Catch::Contains("at least one candidate"));
   CHECK_THAT(input_error([&] {

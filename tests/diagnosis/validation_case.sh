@@ -4,7 +4,7 @@
 # in a fresh directory, diagnosed without the truth, and the test fails unless the diagnosis
 # says what the truth implies (the results row's "right" column). CI runs the micro case null;
 # rate_dependence and out_of_library pass with the candidates rate_dependence,wall_adhesion
-# (docs/diagnosis.md) but take 15 to 20 minutes each.
+# (docs/diagnosis.md) but take 9 minutes each.
 #   tests/diagnosis/validation_case.sh CASE
 # Environment: DEMCAL (the executable), DEMCAL_BENCH_CANDIDATES, DEMCAL_BENCH_DIAGNOSE_ARGS,
 # DEMCAL_BENCH_REPLICAS (as run.sh).

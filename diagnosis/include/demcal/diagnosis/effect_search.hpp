@@ -92,11 +92,13 @@ struct PointPrediction {
   std::vector<std::int64_t> runs;
 };
 
-/// Simulates the model with the candidate effects switched on at these natural values (effect
-/// name -> parameter name -> value; a base parameter's coded shift under kBasePrefix + factor),
-/// at the baseline's seed.
-using PointSimulator = std::function<PointPrediction(
-    const std::map<std::string, std::map<std::string, double>>& effects)>;
+/// One point: the candidate effects switched on at these natural values (effect name ->
+/// parameter name -> value; a base parameter's coded shift under kBasePrefix + factor).
+using EffectPoint = std::map<std::string, std::map<std::string, double>>;
+/// Simulates the model at each point, at the baseline's seed: one prediction per point, in
+/// order. The search asks for all points of a design at once, so that an implementation can
+/// compute them together (several runs at a time, or on the worker ranks of an MPI job).
+using PointSimulator = std::function<std::vector<PointPrediction>(const std::vector<EffectPoint>&)>;
 
 /// Eq. 7 for every observation of one candidate, from the changes at the star points
 /// (delta[point][observation]). An observation whose change is not finite at every point is
@@ -145,7 +147,7 @@ struct EffectSearch {
   /// Every held-out group with the selected effects at their fitted parameters (simulated when
   /// the selection is one confirmed effect, else interpolated).
   std::vector<GroupGap> held_out_after;
-  std::size_t simulations = 0; // PointSimulator calls
+  std::size_t simulations = 0; // points simulated
 };
 
 /// The search. `observations` carry D, S and the u's; `calibration` and `held_out` index them;
