@@ -224,6 +224,20 @@ struct Calibrated {
   std::map<std::string, std::pair<double, double>> ranges;
 };
 
+/// Adds the base-factor shifts of an effect's point (keys kBasePrefix + factor) to `shifts` and
+/// returns the effect's own parameters.
+std::map<std::string, double> split_base_shifts(const std::map<std::string, double>& params,
+                                                std::map<std::string, double>& shifts) {
+  const std::string prefix = kBasePrefix;
+  std::map<std::string, double> own;
+  for (const auto& [key, value] : params)
+    if (key.rfind(prefix, 0) == 0)
+      shifts[key.substr(prefix.size())] += value;
+    else
+      own[key] = value;
+  return own;
+}
+
 /// Half-width of a base parameter's refit box as a fraction of its calibration range (a quarter:
 /// the calibrated value is trusted to that much, the effect may move it no further).
 constexpr double kBaseShiftFraction = 0.25;
@@ -718,14 +732,8 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
                        mixer_effects = nlohmann::json::object();
         // Base-parameter shifts of several effects add, as their Delta_i do (Eq. 7).
         std::map<std::string, double> shifts;
-        const std::string prefix = kBasePrefix;
         for (const auto& [name, all_params] : points[q]) {
-          std::map<std::string, double> params;
-          for (const auto& [key, value] : all_params)
-            if (key.rfind(prefix, 0) == 0)
-              shifts[key.substr(prefix.size())] += value;
-            else
-              params[key] = value;
+          const std::map<std::string, double> params = split_base_shifts(all_params, shifts);
           if (experiments::effect_acts_on(name, experiments::EffectTarget::ft4))
             ft4_effects[name] = params;
           if (experiments::effect_acts_on(name, experiments::EffectTarget::mixer))
@@ -809,9 +817,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   // {factor: value}}; empty when it refits none).
   auto base_params = [&](const std::map<std::string, double>& params) {
     std::map<std::string, double> shifts;
-    const std::string prefix = kBasePrefix;
-    for (const auto& [key, value] : params)
-      if (key.rfind(prefix, 0) == 0) shifts[key.substr(prefix.size())] = value;
+    split_base_shifts(params, shifts);
     std::map<std::string, std::map<std::string, double>> out;
     if (shifts.empty()) return out;
     for (const auto& [material, c] : cal) {
