@@ -12,13 +12,16 @@
 #
 #   bench/diagnosis/run.sh [CASE ...]        default: every case, in alphabetical order
 #
+# The cases are read from DEMCAL_BENCH_CASES (default bench/diagnosis/cases; CI's smaller
+# variants are in tests/diagnosis/cases).
+#
 # Resumable: every simulation (the truth's and the diagnosis's) is stored in WORK/*.sqlite as
 # it finishes, so the suite can run across several sittings; a finished case recomputes
 # nothing. The data are generated at the truths' preset (micro, overridden by
 # DEMCAL_BENCH_FIDELITY) and diagnosed at the same one, so the model has no discretisation
 # error against its data: u_num is 0 (--u-num 0).
 #
-# Environment: DEMCAL (default build/bin/demcal), DEMCAL_BENCH_WORK (default
+# Environment: DEMCAL (default build/bin/demcal), DEMCAL_BENCH_CASES, DEMCAL_BENCH_WORK (default
 # out/bench_diagnosis), DEMCAL_BENCH_FIDELITY, DEMCAL_BENCH_JOBS (simulations at a time, default
 # 2), DEMCAL_BENCH_CANDIDATES (diagnose --candidates; default: every candidate effect),
 # DEMCAL_BENCH_DIAGNOSE_ARGS (more diagnose options, e.g. --no-base-refit).
@@ -31,10 +34,11 @@ jobs=${DEMCAL_BENCH_JOBS:-2}
 # Seeds per predicted condition: u_seed is a sample sd, and from 2 replicas it is too uncertain
 # for a test without u_num (the null case alarmed at p < 0.05 with 2).
 replicas=${DEMCAL_BENCH_REPLICAS:-4}
+cases_dir=${DEMCAL_BENCH_CASES:-$root/bench/diagnosis/cases}
 mkdir -p "$work"
 cases=("$@")
 if [ ${#cases[@]} -eq 0 ]; then
-  for f in "$root"/bench/diagnosis/cases/*.json; do cases+=("$(basename "$f" .json)"); done
+  for f in "$cases_dir"/*.json; do cases+=("$(basename "$f" .json)"); done
 fi
 fidelity_args=()
 [ -n "${DEMCAL_BENCH_FIDELITY:-}" ] && fidelity_args=(--fidelity "$DEMCAL_BENCH_FIDELITY")
@@ -50,7 +54,7 @@ results="$work/results.md"
   echo "|---|---|---|---|---|---|---|---|---|"
 } > "$results"
 for c in "${cases[@]}"; do
-  truth="$root/bench/diagnosis/cases/$c.json"
+  truth="$cases_dir/$c.json"
   [ -f "$truth" ] || { echo "no case $c ($truth)" >&2; exit 2; }
   # Opaque to the analysis, and the same for a case whichever cases a run names (its stores).
   opaque="case_$(printf %s "$c" | sha1sum | cut -c1-8)"

@@ -27,6 +27,30 @@ void check_run(Ft4Options o, Ft4Parameters p) {
   o.effects.clear();
   experiments::validate(o, rescaled(p, ft4_preset(o.preset), nullptr));
 }
+
+/// What the engine is given once the effects are applied: the options' configuration without
+/// the effects, and the parameter set.
+nlohmann::json applied_inputs(Ft4Options o, Ft4Parameters p) {
+  apply_effects(o.effects, o, p);
+  o.effects.clear();
+  return {configuration(o), to_json(p)};
+}
+
+/// The fixed effects less those whose removal leaves the engine's inputs as they are, bit for
+/// bit (rate_dependence at its reference speed, where both of its factors are exactly 1): such an
+/// effect changes nothing in the run, so the run's identity leaves it out and the run is the
+/// stored one without it (the diagnosis's effect search asks for many such runs).
+EffectSet acting_effects(const Ft4Options& o, const Ft4Parameters& p) {
+  const nlohmann::json all = applied_inputs(o, p);
+  EffectSet kept = o.effects;
+  for (std::size_t k = kept.size(); k-- > 0;) {
+    Ft4Options without = o;
+    without.effects = kept;
+    without.effects.erase(without.effects.begin() + static_cast<std::ptrdiff_t>(k));
+    if (applied_inputs(without, p) == all) kept = without.effects;
+  }
+  return kept;
+}
 } // namespace
 
 const char* to_string(EffectTarget t) {
@@ -134,8 +158,11 @@ std::unique_ptr<calibration::Simulator> Ft4Simulator::from_json(const JsonNode& 
 }
 
 nlohmann::json Ft4Simulator::configuration() const {
-  // The fixed effects are in the options' configuration, and only when there are some.
-  nlohmann::json c = experiments::configuration(options_);
+  // The fixed effects that act on this run are in the options' configuration, and only when
+  // there are some.
+  Ft4Options o = options_;
+  o.effects = acting_effects(options_, base_);
+  nlohmann::json c = experiments::configuration(o);
   // The base set's fixed values change results; the campaign's factors override their entries.
   c["base_parameters"] = to_json(base_)["parameters"];
   return c;

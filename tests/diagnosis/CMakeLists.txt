@@ -9,13 +9,17 @@ if(TARGET demcal)
   target_compile_definitions(test_diagnose_cli PRIVATE DEMCAL_EXE="$<TARGET_FILE:demcal>")
   add_dependencies(test_diagnose_cli demcal)
 endif()
-# The null case of the validation suite (bench/diagnosis/, docs/diagnosis.md): data synthesised
-# from the model itself with noise only, diagnosed without the truth, must show no significant
-# gap (about 2 minutes on 2 cores). The one-effect and out-of-library cases are 75 simulations,
-# 9 minutes each on 2 cores at the micro preset, so they run in the bench suite, not here.
+# Three cases of the validation suite (bench/diagnosis/, docs/diagnosis.md, "In CI"), the
+# suite's null, rate_dependence and out_of_library truths at a smaller design
+# (tests/diagnosis/cases: tip speeds 100 and 40 mm/s, a 12 mm stroke, the rate dependence at the
+# top of its range; 3 replicas), each synthesised, diagnosed without the truth with two candidate
+# effects and scored: no false alarm on the null case, the effect ranked first on the one-effect
+# case, not_explained on the out-of-library case. About 4 minutes each on 2 cores.
 if(TARGET demcal)
-  add_test(NAME diagnosis:validation_null
-    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/validation_case.sh null)
-  set_tests_properties(diagnosis:validation_null PROPERTIES LABELS integration TIMEOUT 600
-    ENVIRONMENT "DEMCAL=$<TARGET_FILE:demcal>;DEMCAL_BENCH_CANDIDATES=rate_dependence,wall_adhesion")
+  foreach(case null rate_dependence out_of_library)
+    add_test(NAME diagnosis:validation_${case}
+      COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/validation_case.sh ${case})
+    set_tests_properties(diagnosis:validation_${case} PROPERTIES LABELS integration TIMEOUT 900
+      ENVIRONMENT "DEMCAL=$<TARGET_FILE:demcal>;DEMCAL_BENCH_CASES=${CMAKE_CURRENT_SOURCE_DIR}/cases;DEMCAL_BENCH_CANDIDATES=rate_dependence,wall_adhesion;DEMCAL_BENCH_REPLICAS=3")
+  endforeach()
 endif()

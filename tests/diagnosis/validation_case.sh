@@ -2,12 +2,12 @@
 # One case of the diagnosis validation suite (bench/diagnosis/run.sh, docs/diagnosis.md,
 # "Validation on data whose effect is withheld") as a CI test: the case's data are synthesised
 # in a fresh directory, diagnosed without the truth, and the test fails unless the diagnosis
-# says what the truth implies (the results row's "right" column). CI runs the micro case null;
-# rate_dependence and out_of_library pass with the candidates rate_dependence,wall_adhesion
-# (docs/diagnosis.md) but take 9 minutes each.
+# says what the truth implies (the results row's "right" column). CI runs the null,
+# rate_dependence and out_of_library cases of tests/diagnosis/cases (the suite's truths at a
+# smaller design) with the candidates rate_dependence,wall_adhesion (docs/diagnosis.md, "In CI").
 #   tests/diagnosis/validation_case.sh CASE
-# Environment: DEMCAL (the executable), DEMCAL_BENCH_CANDIDATES, DEMCAL_BENCH_DIAGNOSE_ARGS,
-# DEMCAL_BENCH_REPLICAS (as run.sh).
+# Environment: DEMCAL (the executable), DEMCAL_BENCH_CASES, DEMCAL_BENCH_CANDIDATES,
+# DEMCAL_BENCH_DIAGNOSE_ARGS, DEMCAL_BENCH_REPLICAS (as run.sh).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 case_name=${1:?usage: validation_case.sh CASE}

@@ -69,6 +69,31 @@ TEST_CASE("An ft4 simulator without effects keeps the configuration it always ha
         kDefaultConfiguration);
 }
 
+TEST_CASE("A fixed effect that changes nothing in the run is left out of its identity", "[unit]") {
+  // rate_dependence at its reference speed multiplies f0, Delta_gamma and mu_pp by exactly 1:
+  // the run is the one without it (the micro case below checks the results bit for bit).
+  const auto plain = ft4(R"({"kind": "ft4", "material": "P_5", "fidelity": "micro"})");
+  const auto inert = ft4(R"({"kind": "ft4", "material": "P_5", "fidelity": "micro",
+      "effects": {"rate_dependence": {"exponent": 0.8, "friction_log_slope": 0.2}}})");
+  CHECK(inert->configuration() == plain->configuration());
+  // With another effect that acts, only the inert one is left out.
+  const auto both = ft4(R"({"kind": "ft4", "material": "P_5", "fidelity": "micro",
+      "effects": {"rate_dependence": {"exponent": 0.8}, "wall_adhesion": {"pull_off_ratio": 2}}})");
+  REQUIRE(both->configuration().contains("effects"));
+  CHECK(both->configuration()["effects"] ==
+        nlohmann::json::parse(
+            R"({"wall_adhesion": {"pull_off_ratio": 2.0, "surface_energy_ratio": 1.0}})"));
+  // Away from the reference speed it acts and stays.
+  const auto slow = ft4(R"({"kind": "ft4", "material": "P_5", "fidelity": "micro",
+      "tip_speed_mm_s": 40, "effects": {"rate_dependence": {"exponent": 0.8}}})");
+  REQUIRE(slow->configuration().contains("effects"));
+  CHECK(slow->configuration()["effects"].contains("rate_dependence"));
+  // A zero exponent and slope make it inert at every speed.
+  const auto zero = ft4(R"({"kind": "ft4", "material": "P_5", "fidelity": "micro",
+      "tip_speed_mm_s": 40, "effects": {"rate_dependence": {"exponent": 0}}})");
+  CHECK_FALSE(zero->configuration().contains("effects"));
+}
+
 TEST_CASE("Fixed effects enter the ft4 identity and campaign parameters switch effects on",
           "[unit]") {
   const auto s = ft4(R"({"kind": "ft4", "material": "P_5", "fidelity": "micro",

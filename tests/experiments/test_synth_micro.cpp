@@ -3,10 +3,13 @@
 // seed, with no trace of the truth; it loads as calibration data and survives the CSV round
 // trip of `demcal export` / `demcal import`; bad truth files are refused with exit status 2
 // before anything is simulated or written.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "demcal/experiments/dataset.hpp"
 #include "demcal/experiments/ft4_calibration.hpp"
@@ -155,4 +158,19 @@ TEST_CASE("The truth cases of the diagnosis benchmark are valid truths") {
     }
   CHECK(n == 10);
   CHECK(with_effect == 9); // all but the null case
+  // CI's smaller variants of three of them (tests/diagnosis/CMakeLists.txt).
+  std::vector<std::string> ci;
+  for (const auto& e : std::filesystem::directory_iterator(std::string(DEMCAL_SOURCE_DIR) +
+                                                           "/tests/diagnosis/cases"))
+    if (e.path().extension() == ".json") {
+      INFO(e.path().string());
+      const Truth t = load_truth(e.path().string());
+      CHECK(t.name == "ci_" + e.path().stem().string());
+      CHECK(t.fidelity == "micro");
+      CHECK(std::filesystem::exists(std::string(DEMCAL_SOURCE_DIR) + "/bench/diagnosis/cases/" +
+                                    e.path().filename().string()));
+      ci.push_back(e.path().stem().string());
+    }
+  std::sort(ci.begin(), ci.end());
+  CHECK(ci == std::vector<std::string>{"null", "out_of_library", "rate_dependence"});
 }
