@@ -37,6 +37,7 @@ int cmd_diagnose(Args& args) {
   const long long calibration = args.integer("--calibration", -1, 1, (1LL << 62));
   const auto parameters = args.value("--parameters");
   o.holdout = args.value("--holdout", "");
+  o.effects_file = args.value("--effects", "");
   o.fidelity = args.value("--fidelity", o.fidelity);
   const ExecutionArgs exec_args = read_execution_args(args);
   o.db = args.value("--db", db::kDefaultStorePath);

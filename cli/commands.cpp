@@ -33,7 +33,7 @@ const Command kCommands[] = {
     {"diagnose",
      "where the sim-to-real gap lies: diagnose --data FILE|DIR [--material M | --calibration ID] "
      "[--holdout SPEC] [--fidelity quick] [--jobs N] [--executor local|mpi] [--db FILE] "
-     "[--out DIR] [--candidates EFFECT,...|none] [--test-split SPEC]",
+     "[--out DIR] [--candidates EFFECT,...|none] [--test-split SPEC] [--effects FILE]",
      cmd_diagnose},
 #endif
     {"design", "print a DOE plan: design --design KIND --factors FILE.json", cmd_design},

@@ -21,6 +21,10 @@
 # DEMCAL_BENCH_FIDELITY) and diagnosed at the same one, so the model has no discretisation
 # error against its data: u_num is 0 (--u-num 0).
 #
+# Where effects are named, the predicted shrink (part 2's test-part gaps, 1 - rms after / rms
+# before) is compared with the realised one: the diagnosed model scored against a second dataset
+# from the same truth with new noise and new simulation seeds (DEMCAL_BENCH_REALISED=0 skips it).
+#
 # Environment: DEMCAL (default build/bin/demcal), DEMCAL_BENCH_CASES, DEMCAL_BENCH_WORK (default
 # out/bench_diagnosis), DEMCAL_BENCH_FIDELITY, DEMCAL_BENCH_JOBS (simulations at a time, default
 # 2), DEMCAL_BENCH_CANDIDATES (diagnose --candidates; default: every candidate effect),
@@ -50,8 +54,8 @@ extra_args=()
 
 results="$work/results.md"
 {
-  echo "| case | truth's effects | verdict | named | top-1 | score | expected | right | wall [s] |"
-  echo "|---|---|---|---|---|---|---|---|---|"
+  echo "| case | truth's effects | verdict | named | top-1 | score | expected | right | shrink predicted | shrink realised | within 20 % | wall [s] |"
+  echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
 } > "$results"
 for c in "${cases[@]}"; do
   truth="$cases_dir/$c.json"
@@ -78,11 +82,56 @@ for c in "${cases[@]}"; do
     --stroke "$stroke" --u-num 0 --replicas "$replicas" --jobs "$jobs" --db "$work/$opaque.sqlite" \
     --out "$work/$opaque.diagnosis" "${candidate_args[@]}" "${extra_args[@]}" \
     > "$work/$opaque.log" 2>&1
+  # The realised shrink: a second dataset from the same truth with new noise and new simulation
+  # seeds (synth --seed: the truth's seed + 1), on which the calibrated model and the diagnosed
+  # one (DIR/model/: the named effects at their fitted parameters, the base factors refitted)
+  # are scored by part 1 alone. The calibrated model's runs are those of the first diagnosis
+  # (same sets, same seeds, same store); the diagnosed model's are new.
+  realised="-"
+  named=$(python3 -c "import json,sys; print(len(json.load(open(sys.argv[1]))['effects_named']))" \
+    "$work/$opaque.diagnosis/diagnosis.json")
+  if [ "${DEMCAL_BENCH_REALISED:-1}" != 0 ] && [ "$named" -gt 0 ]; then
+    seed2=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1])).get('seed', 1) + 1)" "$truth")
+    "$demcal" synth --truth "$truth" --seed "$seed2" --out "$work/${opaque}_2.json" \
+      "${fidelity_args[@]}" --source "validation data" --jobs "$jobs" --db "$work/$c.truth.sqlite" \
+      > "$work/$c.synth2.log" 2>&1
+    model_params=$(python3 -c "import json,sys; m=json.load(open(sys.argv[1]))['model']['parameters']; print(','.join('%s=%s' % kv for kv in sorted(m.items())))" \
+      "$work/$opaque.diagnosis/diagnosis.json")
+    for which in before2 after2; do
+      if [ "$which" = before2 ]; then model_args=(--parameters "$params")
+      else model_args=(--parameters "$model_params" --effects "$work/$opaque.diagnosis/model/effects.json"); fi
+      "$demcal" diagnose --data "$work/${opaque}_2.json" "${model_args[@]}" --fidelity "$fidelity" \
+        --stroke "$stroke" --u-num 0 --replicas "$replicas" --jobs "$jobs" --db "$work/$opaque.sqlite" \
+        --out "$work/$opaque.$which" --candidates none > "$work/$opaque.$which.log" 2>&1
+    done
+    realised="$work/$opaque"
+  fi
   wall=$(($(date +%s) - start))
-  python3 - "$truth" "$work/$opaque.diagnosis/diagnosis.json" "$c" "$wall" >> "$results" <<'PY'
-import json, sys
+  python3 - "$truth" "$work/$opaque.diagnosis/diagnosis.json" "$c" "$wall" "$realised" >> "$results" <<'PY'
+import json, math, sys
 truth = json.load(open(sys.argv[1])); d = json.load(open(sys.argv[2]))
-case, wall = sys.argv[3], sys.argv[4]
+case, wall, realised = sys.argv[3], sys.argv[4], sys.argv[5]
+
+def rms(gaps):
+    return math.sqrt(sum(g * g for g in gaps) / len(gaps)) if gaps else float("nan")
+
+def shrink(before, after):
+    # 1 - rms(gap after) / rms(gap before) over the same groups: the fraction of the gap removed.
+    b = {g["group"]: g["gap"] for g in before}; a = {g["group"]: g["gap"] for g in after}
+    common = sorted(set(b) & set(a))
+    return 1.0 - rms([a[k] for k in common]) / rms([b[k] for k in common]) if common else float("nan")
+
+# Predicted: part 2's test-part gaps (each group with the effects fitted on the other groups).
+predicted = shrink(d["part2"]["selection"]["baseline"], d["part2"]["selection"]["final_gaps"]) \
+    if d.get("part2") and d["part2"]["selection"]["selected"] else float("nan")
+real = float("nan")
+if realised != "-":
+    before2 = json.load(open(realised + ".before2/diagnosis.json"))["groups"]
+    after2 = json.load(open(realised + ".after2/diagnosis.json"))["groups"]
+    real = shrink(before2, after2)
+fmt = lambda x: "-" if math.isnan(x) else "%.0f %%" % (100 * x)
+within = "-" if math.isnan(predicted) or math.isnan(real) else \
+    ("yes" if abs(predicted - real) <= 0.2 * abs(real) else "no")
 effects = sorted(truth.get("effects", {}))
 named = d.get("effects_named", [])
 ranking = d.get("ranking", [])
@@ -97,9 +146,9 @@ elif len(effects) > 1:
     expected, right = "both named", set(effects) <= set(named)
 else:
     expected, right = "top-1 " + effects[0], top == effects[0]
-print("| %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
+print("| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
     case, ", ".join(effects) or "none", verdict, ", ".join(named) or "-", top, score, expected,
-    "yes" if right else "no", wall))
+    "yes" if right else "no", fmt(predicted), fmt(real), within, wall))
 PY
   tail -n 1 "$results"
 done

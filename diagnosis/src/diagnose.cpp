@@ -89,12 +89,28 @@ std::string join(const std::vector<std::string>& v) {
 
 /// Part 2's candidates: --candidates as given (none: "none"), else every candidate effect of the
 /// library that acts on an experiment the data hold.
+/// --effects FILE: the effects the model carries, {effect: {param: value}} (docs/effects.md,
+/// "In files"); InputError naming the file, the JSON path and the allowed names or range.
+experiments::EffectSet model_effects(const DiagnoseOptions& o) {
+  if (o.effects_file.empty()) return {};
+  return experiments::parse_effects(JsonNode(JsonNode::load_file(o.effects_file), o.effects_file));
+}
+
+bool in_set(const experiments::EffectSet& set, const std::string& name) {
+  return std::any_of(set.begin(), set.end(),
+                     [&](const experiments::EffectSpec& s) { return s.name == name; });
+}
+
+/// Part 2's candidates: --candidates, else every candidate effect of the library acting on an
+/// experiment of the data; never one the model already carries.
 std::vector<std::string> candidate_effects(const DiagnoseOptions& o, bool ft4, bool mixing) {
+  const experiments::EffectSet model = model_effects(o);
   if (o.candidates) return *o.candidates;
   std::vector<std::string> out;
   for (const std::string& name : experiments::effect_names(experiments::EffectRole::candidate))
-    if ((ft4 && experiments::effect_acts_on(name, experiments::EffectTarget::ft4)) ||
-        (mixing && experiments::effect_acts_on(name, experiments::EffectTarget::mixer)))
+    if (!in_set(model, name) &&
+        ((ft4 && experiments::effect_acts_on(name, experiments::EffectTarget::ft4)) ||
+         (mixing && experiments::effect_acts_on(name, experiments::EffectTarget::mixer))))
       out.push_back(name);
   return out;
 }
@@ -287,6 +303,12 @@ void validate(const DiagnoseOptions& o) {
                          join(experiments::effect_names(experiments::EffectRole::candidate)));
     }
   if (!o.test_split.empty()) parse_part2_split(o.test_split);
+  const experiments::EffectSet model = model_effects(o);
+  if (o.candidates)
+    for (const std::string& name : *o.candidates)
+      if (in_set(model, name))
+        throw InputError("--candidates: " + name + " is already in the model (--effects " +
+                         o.effects_file + ")");
   if (o.input_samples < 0 || o.input_samples > 50)
     throw InputError("--input-samples must be in [0, 50]");
   if (o.jobs < 1) throw InputError("--jobs must be >= 1");
@@ -342,6 +364,16 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   Measured m = measured_observations(d, materials, o.segment_mm);
   const HoldoutSpec spec = o.holdout.empty() ? default_holdout_spec() : parse_holdout(o.holdout);
   const HoldoutSplit split = split_observations(m.obs, spec);
+  // The effects the model carries (--effects), as the FT4 and mixer simulators read them: every
+  // prediction, part 1's and part 2's, simulates with them.
+  const experiments::EffectSet model = model_effects(o);
+  nlohmann::json model_ft4 = nlohmann::json::object(), model_mixer = nlohmann::json::object();
+  for (const experiments::EffectSpec& e : model) {
+    if (experiments::effect_acts_on(e.name, experiments::EffectTarget::ft4))
+      model_ft4[e.name] = e.params;
+    if (experiments::effect_acts_on(e.name, experiments::EffectTarget::mixer))
+      model_mixer[e.name] = e.params;
+  }
   db::Store store(o.db);
   std::vector<db::RunId> runs;
   // Where every number used comes from (docs/datasets.md), for the terminal and the report.
@@ -518,7 +550,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   auto predict_ft4 = [&](const Ft4Condition& c, const Ft4Parameters& set,
                          const std::vector<std::int64_t>& seeds, const std::string& role,
                          Sink& sink) {
-    const auto sim = ft4_simulator(c, set, nlohmann::json::object());
+    const auto sim = ft4_simulator(c, set, model_ft4);
     for (const calibration::BatchOutcome& b : evaluate(*sim, seeds, role))
       if (b.status == db::RunStatus::done) take_ft4(c, b, sink);
   };
@@ -526,7 +558,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       [&](const calibration::SimulatorKind& kind, const experiments::MixingExperiment& x,
           const std::string& described, const std::map<std::string, Ft4Parameters>& sets,
           const std::vector<std::int64_t>& run_seeds, const std::string& role, Sink& sink) {
-        const auto sim = mixer_simulator(kind, x, described, sets, nlohmann::json::object());
+        const auto sim = mixer_simulator(kind, x, described, sets, model_mixer);
         for (const calibration::BatchOutcome& b : evaluate(*sim, run_seeds, role))
           if (b.status == db::RunStatus::done) take_mixing(x, b, sink);
       };
@@ -728,27 +760,32 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
         take.emplace_back(std::forward<decltype(taker)>(taker));
       };
       for (std::size_t q = 0; q < points.size(); ++q) {
-        nlohmann::json ft4_effects = nlohmann::json::object(),
-                       mixer_effects = nlohmann::json::object();
+        // The point's effects on top of the model's own.
+        nlohmann::json ft4_effects = model_ft4, mixer_effects = model_mixer;
+        bool on_ft4 = false, on_mixer = false;
         // Base-parameter shifts of several effects add, as their Delta_i do (Eq. 7).
         std::map<std::string, double> shifts;
         for (const auto& [name, all_params] : points[q]) {
           const std::map<std::string, double> params = split_base_shifts(all_params, shifts);
-          if (experiments::effect_acts_on(name, experiments::EffectTarget::ft4))
+          if (experiments::effect_acts_on(name, experiments::EffectTarget::ft4)) {
             ft4_effects[name] = params;
-          if (experiments::effect_acts_on(name, experiments::EffectTarget::mixer))
+            on_ft4 = true;
+          }
+          if (experiments::effect_acts_on(name, experiments::EffectTarget::mixer)) {
             mixer_effects[name] = params;
+            on_mixer = true;
+          }
         }
         // A shifted base set changes every experiment, whichever the effect acts on.
         const bool base_moves = std::any_of(shifts.begin(), shifts.end(),
                                             [](const auto& sh) { return sh.second != 0.0; });
-        if (!ft4_effects.empty() || base_moves)
+        if (on_ft4 || base_moves)
           for (const Ft4Condition& c : m.ft4)
             add(q, ft4_simulator(c, shifted(cal[c.material], shifts), ft4_effects),
                 [&take_ft4, &c](const calibration::BatchOutcome& b, Sink& sink) {
                   take_ft4(c, b, sink);
                 });
-        if (!mixer_effects.empty() || base_moves)
+        if (on_mixer || base_moves)
           if (const calibration::SimulatorKind* kind = registry.find("mixer"))
             for (const experiments::MixingExperiment* x : m.mixing) {
               std::map<std::string, Ft4Parameters> sets;
@@ -853,7 +890,30 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   } else if (gap.significant_global) {
     notes.push_back("part 2 not run: no candidate effect (--candidates none)");
   }
+  // The diagnosed model in DIR/model/: the calibrated sets with the named effects' base factors
+  // refitted, and the model's effects with the named ones at their parameters fitted on all the
+  // data; `diagnose --parameters M=DIR/model/M.json --effects DIR/model/effects.json` scores it
+  // on new data (bench/diagnosis/run.sh, the realised shrink).
+  experiments::EffectSet diagnosed = model;
+  std::map<std::string, double> model_shifts;
+  if (search)
+    for (const auto& [name, params] : search->model)
+      diagnosed.push_back({name, split_base_shifts(params, model_shifts)});
+  diagnosed = experiments::canonical(diagnosed);
+  fs::create_directories(fs::path(o.out) / "model");
+  const std::string effects_out = (fs::path(o.out) / "model" / "effects.json").string();
+  experiments::write_file_atomically(effects_out, experiments::to_json(diagnosed).dump(2) + "\n");
+  nlohmann::json model_files = nlohmann::json::object();
+  for (const auto& [name, c] : cal) {
+    const std::string file = (fs::path(o.out) / "model" / (name + ".json")).string();
+    experiments::save_parameters(shifted(c, model_shifts), file);
+    model_files[name] = file;
+  }
   r.diagnosis = {
+      {"model",
+       {{"effects", experiments::to_json(diagnosed)},
+        {"effects_file", effects_out},
+        {"parameters", model_files}}},
       {"verdict", verdict},
       {"effects_named", named},
       {"ranking", ranking},

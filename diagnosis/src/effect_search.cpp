@@ -406,6 +406,7 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
     list.push_back({c.name, c.own_parameters()});
   out.selection = greedy_selection(list, evaluate, options.score);
   const std::vector<std::string>& selected = out.selection.selected;
+  if (!selected.empty()) out.model = natural(selected, fit_all(selected));
   if (selected.empty()) {
     out.held_out_after = out.held_out_before;
   } else if (selected.size() == 1 &&
@@ -418,7 +419,7 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
          })->confirmed;
   } else {
     // The selected set jointly at its fit on all the data, simulated.
-    const PointPrediction p = simulate_all({natural(selected, fit_all(selected))}).front();
+    const PointPrediction p = simulate_all({out.model}).front();
     out.held_out_after =
         group_gaps(with_simulation(obs, baseline, p.predicted), groups, options.score.alpha);
   }

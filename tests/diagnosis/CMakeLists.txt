@@ -20,6 +20,6 @@ if(TARGET demcal)
     add_test(NAME diagnosis:validation_${case}
       COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/validation_case.sh ${case})
     set_tests_properties(diagnosis:validation_${case} PROPERTIES LABELS integration TIMEOUT 900
-      ENVIRONMENT "DEMCAL=$<TARGET_FILE:demcal>;DEMCAL_BENCH_CASES=${CMAKE_CURRENT_SOURCE_DIR}/cases;DEMCAL_BENCH_CANDIDATES=rate_dependence,wall_adhesion;DEMCAL_BENCH_REPLICAS=3")
+      ENVIRONMENT "DEMCAL=$<TARGET_FILE:demcal>;DEMCAL_BENCH_CASES=${CMAKE_CURRENT_SOURCE_DIR}/cases;DEMCAL_BENCH_CANDIDATES=rate_dependence,wall_adhesion;DEMCAL_BENCH_REPLICAS=3;DEMCAL_BENCH_REALISED=0")
   endforeach()
 endif()

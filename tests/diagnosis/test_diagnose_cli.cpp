@@ -97,5 +97,15 @@ TEST_CASE("diagnose refuses data without held-out observations and foreign calib
   refused({"--candidates", "paddle_angle_error"}, "truth-only perturbation");
   refused({"--candidates", "rate_dependence,"}, "an empty effect name");
   refused({"--test-split", "test="}, "part 2 split");
+  // The model's effects (--effects): the file, the JSON path and the allowed names or range.
+  write_text(dir.file("bad_effects.json"), R"({"rate_dependance": {}})");
+  refused({"--effects", dir.file("bad_effects.json")}, "bad_effects.json");
+  refused({"--effects", dir.file("bad_effects.json")}, "rate_dependance");
+  write_text(dir.file("out_of_range.json"), R"({"rate_dependence": {"exponent": 3}})");
+  refused({"--effects", dir.file("out_of_range.json")}, "/rate_dependence/exponent");
+  write_text(dir.file("effects.json"), R"({"rate_dependence": {"exponent": 0.5}})");
+  refused({"--effects", dir.file("effects.json"), "--candidates", "rate_dependence"},
+          "rate_dependence is already in the model");
+  refused({"--effects", dir.file("missing.json")}, "missing.json");
   CHECK_FALSE(std::filesystem::exists(dir.file("s.sqlite")));
 }

@@ -20,7 +20,8 @@ if ! DEMCAL_BENCH_WORK="$work" bash "$root/bench/diagnosis/run.sh" "$case_name" 
 fi
 row=$(grep "^| $case_name |" "$work/results.md")
 echo "$row"
-# The columns: case, truth's effects, verdict, named, top-1, score, expected, right, wall.
+# The columns: case, truth's effects, verdict, named, top-1, score, expected, right, shrink
+# predicted, shrink realised, within 20 %, wall.
 right=$(printf '%s\n' "$row" | awk -F'|' '{gsub(/ /, "", $9); print $9}')
 if [ "$right" != "yes" ]; then
   echo "validation case $case_name: the diagnosis is not what the truth implies" >&2

@@ -29,6 +29,10 @@ struct DiagnoseOptions {
   /// --parameters MATERIAL=FILE: calibrated sets given as parameter files (no calibration run).
   std::map<std::string, std::string> parameter_files;
   std::string holdout; // --holdout SPEC ("" = default)
+  /// --effects FILE: effects the model carries ({effect: {param: value}}, docs/effects.md "In
+  /// files"), e.g. a diagnosis's DIR/model/effects.json; every prediction simulates with them
+  /// and part 2 does not search them. Empty: none.
+  std::string effects_file;
   std::string fidelity = "quick";
   int jobs = 1;
   /// Where the runs are computed (the worker ranks of an MPI job, cli/execution.hpp); empty, or a

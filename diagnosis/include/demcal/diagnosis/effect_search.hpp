@@ -147,6 +147,9 @@ struct EffectSearch {
   /// Every held-out group with the selected effects at their fitted parameters (simulated when
   /// the selection is one confirmed effect, else interpolated).
   std::vector<GroupGap> held_out_after;
+  /// The selected effects at their parameters fitted on all the data (base shifts as
+  /// kBasePrefix entries): the diagnosed model's extension; empty when none is selected.
+  EffectPoint model;
   std::size_t simulations = 0; // points simulated
 };
 
