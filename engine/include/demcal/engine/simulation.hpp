@@ -64,7 +64,7 @@ struct SimulationSetup {
   FailureOptions failure;
   int threads = 0; // 0 = all cores (OMP default)
   /// Book the energy budget (Energies: dissipation per mechanism, wall work) per contact. Off by
-  /// default: it lowers the step rate by 20-30 % (docs/benchmarks.md), and without it the
+  /// default: it lowers the step rate by 20-30 % (bench/README.md), and without it the
   /// contact loop is exactly the one without bookkeeping.
   bool energy_budget = false;
 };
