@@ -881,10 +881,17 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       before.push_back(to_json(g));
     for (const GroupGap& g : search->held_out_after)
       after.push_back(to_json(g));
+    nlohmann::json cal_before = nlohmann::json::array(), cal_after = nlohmann::json::array();
+    for (const GroupGap& g : search->calibration_before)
+      cal_before.push_back(to_json(g));
+    for (const GroupGap& g : search->calibration_after)
+      cal_after.push_back(to_json(g));
     part2 = {{"selection", to_json(search->selection)},
              {"remaining", search->verdict.remaining},
              {"groups_before", before},
              {"groups_after", after},
+             {"calibration_before", cal_before},
+             {"calibration_after", cal_after},
              {"simulated_points", search->simulations},
              {"test_split", o.test_split.empty() ? "leave-one-group-out" : o.test_split}};
   } else if (gap.significant_global) {
@@ -988,6 +995,13 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       md << "| " << search->held_out_before[g].group << " | "
          << fmt_g(100.0 * search->held_out_before[g].gap, 3) << " % | "
          << fmt_g(100.0 * search->held_out_after[g].gap, 3) << " % |\n";
+    md << "\n| calibration datum | gap before | gap after | significant after |\n"
+       << "|---|---|---|---|\n";
+    for (std::size_t g = 0; g < search->calibration_before.size(); ++g)
+      md << "| " << search->calibration_before[g].group << " | "
+         << fmt_g(100.0 * search->calibration_before[g].gap, 3) << " % | "
+         << fmt_g(100.0 * search->calibration_after[g].gap, 3) << " % | "
+         << (search->calibration_after[g].significant ? "yes" : "no") << " |\n";
   }
   md << "\n## Observations\n\n| id | role | measured | predicted | u_meas | u_seed | u_num |\n"
      << "|---|---|---|---|---|---|---|\n";

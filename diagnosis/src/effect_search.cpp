@@ -407,23 +407,38 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
   out.selection = greedy_selection(list, evaluate, options.score);
   const std::vector<std::string>& selected = out.selection.selected;
   if (!selected.empty()) out.model = natural(selected, fit_all(selected));
+  // The calibration data, one group per observation: what the calibration fitted.
+  std::vector<Group> calibration_groups;
+  for (std::size_t i : calibration)
+    calibration_groups.push_back({obs[i].id, {i}});
+  out.calibration_before = group_gaps(obs, calibration_groups, options.score.alpha);
+  out.calibration_after = out.calibration_before;
   if (selected.empty()) {
     out.held_out_after = out.held_out_before;
-  } else if (selected.size() == 1 &&
-             std::any_of(out.ranking.begin(), out.ranking.end(), [&](const RankedEffect& r) {
-               return r.effect == selected.front() && r.confirmed;
-             })) {
-    out.held_out_after =
-        *std::find_if(out.ranking.begin(), out.ranking.end(), [&](const RankedEffect& r) {
-           return r.effect == selected.front();
-         })->confirmed;
   } else {
-    // The selected set jointly at its fit on all the data, simulated.
-    const PointPrediction p = simulate_all({out.model}).front();
-    out.held_out_after =
-        group_gaps(with_simulation(obs, baseline, p.predicted), groups, options.score.alpha);
+    // The simulation of the selected set at its fit on all the data: the confirmation when it is
+    // one confirmed effect, else one joint point.
+    const auto k = static_cast<std::size_t>(
+        std::find_if(out.ranking.begin(), out.ranking.end(),
+                     [&](const RankedEffect& r) { return r.effect == selected.front(); }) -
+        out.ranking.begin());
+    const PointPrediction p = selected.size() == 1 && k < confirmed
+                                  ? confirmations[k]
+                                  : simulate_all({out.model}).front();
+    const std::vector<Observation> after = with_simulation(obs, baseline, p.predicted);
+    out.held_out_after = group_gaps(after, groups, options.score.alpha);
+    out.calibration_after = group_gaps(after, calibration_groups, options.score.alpha);
   }
   out.verdict = final_verdict(part1, out.held_out_after, options.score.alpha);
+  // Effects that bring the held-out data in but push the calibration data out do not explain the
+  // gap: the model would no longer pass its own calibration (a calibration datum significant
+  // after them that was not before remains, under its id).
+  for (std::size_t g = 0; g < calibration_groups.size(); ++g)
+    if (out.verdict.verdict != "no_significant_gap" && out.calibration_after[g].significant &&
+        !out.calibration_before[g].significant) {
+      out.verdict.remaining.push_back(out.calibration_after[g].group);
+      out.verdict.verdict = "not_explained";
+    }
   return out;
 }
 

@@ -3,9 +3,11 @@
 // candidates that are the right effect, a wrong one the calibration data refute, and one that
 // changes nothing. The right effect ranks first with its truth's parameter, is the only one
 // selected, and explains the gap; the star surrogate interpolates a quadratic exactly.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <map>
+#include <numbers>
 #include <random>
 #include <string>
 #include <vector>
@@ -100,6 +102,13 @@ PointPrediction simulate(const Case& c,
           s *= 1.0 + 0.5 * m->second;
       }
     if (auto e = effects.find("offset"); e != effects.end()) s *= 1.0 + e->second.at("shift");
+    // "rate" at its design points (beta = 0, 0.5, 1), but between them it also moves the
+    // calibration data (x = 0) by 1 + 0.2 sin(2 pi beta), which its surrogate cannot see.
+    if (auto e = effects.find("rate_lying"); e != effects.end()) {
+      const double beta = e->second.at("beta");
+      s *= 1.0 + beta * c.x[i];
+      if (c.x[i] == 0.0) s *= 1.0 + 0.2 * std::sin(2.0 * std::numbers::pi * beta);
+    }
     p.predicted.push_back(s);
   }
   p.runs = {static_cast<std::int64_t>(calls)};
@@ -175,6 +184,10 @@ TEST_CASE("the right effect ranks first with its truth's parameter and explains 
     CHECK(std::abs(g.z) < 3.0);
   REQUIRE(r.selection.selected == std::vector<std::string>{"rate"});
   CHECK(r.verdict.verdict == "explained");
+  // The calibration data (one group each) stay where the calibration put them.
+  REQUIRE(r.calibration_after.size() == c.calibration.size());
+  for (const GroupGap& g : r.calibration_after)
+    CHECK_FALSE(g.significant);
   for (std::size_t g = 0; g < r.held_out_after.size(); ++g)
     CHECK(std::abs(r.held_out_after[g].gap) < std::abs(r.held_out_before[g].gap));
   const nlohmann::json j = to_json(r.ranking[0]);
@@ -232,6 +245,31 @@ TEST_CASE("the surrogate's corner term is exact for a bilinear change", "[search
   for (double t0 : {-1.0, -0.4, 0.5})
     for (double t1 : {-0.8, 0.3, 1.0})
       CHECK(s.delta(0, {t0, t1}) == Approx(f(t0, t1)).epsilon(1e-12));
+}
+
+TEST_CASE("effects that break the calibration data do not explain the gap", "[search]") {
+  // The surrogate of "rate_lying" is that of "rate": its fit brings the held-out data in, but the
+  // confirmation at the fitted beta shows the 100 mm/s data moved by about 19 %.
+  const Case c = rate_case();
+  int calls = 0;
+  const std::vector<SearchCandidate> list = {{"rate_lying", {{"beta", 0.0, 1.0}}}};
+  const EffectSearch r = search_effects(c.obs, c.calibration, c.held_out, c.folds, c.groups,
+                                        c.part1, list, baseline(c), batch(c, calls));
+  REQUIRE(r.selection.selected == std::vector<std::string>{"rate_lying"});
+  CHECK(r.ranking[0].params.at("beta") == Approx(0.3).margin(0.02));
+  for (const GroupGap& g : r.held_out_after)
+    CHECK_FALSE(g.significant);
+  REQUIRE(r.calibration_before.size() == c.calibration.size());
+  for (std::size_t g = 0; g < c.calibration.size(); ++g) {
+    CHECK_FALSE(r.calibration_before[g].significant);
+    CHECK(r.calibration_after[g].significant);
+    CHECK(r.calibration_after[g].gap ==
+          Approx(0.2 * std::sin(0.6 * std::numbers::pi)).margin(0.03));
+  }
+  CHECK(r.verdict.verdict == "not_explained");
+  for (std::size_t i : c.calibration)
+    CHECK(std::find(r.verdict.remaining.begin(), r.verdict.remaining.end(), c.obs[i].id) !=
+          r.verdict.remaining.end());
 }
 
 TEST_CASE("a gap no candidate removes stays not explained", "[search]") {

@@ -147,6 +147,10 @@ struct EffectSearch {
   /// Every held-out group with the selected effects at their fitted parameters (simulated when
   /// the selection is one confirmed effect, else interpolated).
   std::vector<GroupGap> held_out_after;
+  /// Each calibration observation (one group each) without an effect and with the selected set
+  /// at its fit, from the same simulation as held_out_after. One significant after that was not
+  /// before is a remaining gap of the verdict: the effects broke the calibration.
+  std::vector<GroupGap> calibration_before, calibration_after;
   /// The selected effects at their parameters fitted on all the data (base shifts as
   /// kBasePrefix entries): the diagnosed model's extension; empty when none is selected.
   EffectPoint model;
