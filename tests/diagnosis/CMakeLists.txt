@@ -14,12 +14,17 @@ endif()
 # (tests/diagnosis/cases: tip speeds 100 and 40 mm/s, a 12 mm stroke, the rate dependence at the
 # top of its range; 3 replicas), each synthesised, diagnosed without the truth with two candidate
 # effects and scored: no false alarm on the null case, the effect ranked first on the one-effect
-# case, not_explained on the out-of-library case. About 4 minutes each on 2 cores.
+# case, not_explained on the out-of-library case. At most 4 minutes each on 2 cores: the
+# out-of-library case, whose gap is 5 to 10 u_val and whose search adds a joint point for its
+# two effects, uses a 10 mm stroke and 2 replicas.
+set(replicas_null 3)
+set(replicas_rate_dependence 3)
+set(replicas_out_of_library 2)
 if(TARGET demcal)
   foreach(case null rate_dependence out_of_library)
     add_test(NAME diagnosis:validation_${case}
       COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/validation_case.sh ${case})
     set_tests_properties(diagnosis:validation_${case} PROPERTIES LABELS integration TIMEOUT 900
-      ENVIRONMENT "DEMCAL=$<TARGET_FILE:demcal>;DEMCAL_BENCH_CASES=${CMAKE_CURRENT_SOURCE_DIR}/cases;DEMCAL_BENCH_CANDIDATES=rate_dependence,wall_adhesion;DEMCAL_BENCH_REPLICAS=3;DEMCAL_BENCH_REALISED=0")
+      ENVIRONMENT "DEMCAL=$<TARGET_FILE:demcal>;DEMCAL_BENCH_CASES=${CMAKE_CURRENT_SOURCE_DIR}/cases;DEMCAL_BENCH_CANDIDATES=rate_dependence,wall_adhesion;DEMCAL_BENCH_REPLICAS=${replicas_${case}};DEMCAL_BENCH_REALISED=0")
   endforeach()
 endif()
