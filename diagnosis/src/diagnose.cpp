@@ -103,8 +103,9 @@ bool in_set(const experiments::EffectSet& set, const std::string& name) {
 
 /// Part 2's candidates: --candidates, else every candidate effect of the library acting on an
 /// experiment of the data; never one the model already carries.
-std::vector<std::string> candidate_effects(const DiagnoseOptions& o, bool ft4, bool mixing) {
-  const experiments::EffectSet model = model_effects(o);
+std::vector<std::string> candidate_effects(const DiagnoseOptions& o,
+                                           const experiments::EffectSet& model, bool ft4,
+                                           bool mixing) {
   if (o.candidates) return *o.candidates;
   std::vector<std::string> out;
   for (const std::string& name : experiments::effect_names(experiments::EffectRole::candidate))
@@ -718,7 +719,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   // 3b. Part 2 (effect_search.hpp): which candidate effect explains a significant gap.
   std::optional<EffectSearch> search;
   const std::vector<std::string> candidate_names =
-      candidate_effects(o, !m.ft4.empty(), !m.mixing.empty());
+      candidate_effects(o, model, !m.ft4.empty(), !m.mixing.empty());
   if (gap.significant_global && !candidate_names.empty()) {
     std::vector<SearchCandidate> candidates;
     for (const std::string& name : candidate_names) {
