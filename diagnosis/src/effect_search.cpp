@@ -288,9 +288,11 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
   // The star designs of every candidate, simulated together; the surrogates of Eq. 7.
   std::vector<EffectPoint> design_points;
   std::vector<std::size_t> first_point; // per candidate
+  std::vector<AxisPairs> pairs;         // per candidate
   for (const SearchCandidate& c : candidates) {
     first_point.push_back(design_points.size());
-    for (const std::vector<double>& t : star_design(c.parameters.size(), interaction_pairs(c)))
+    pairs.push_back(interaction_pairs(c));
+    for (const std::vector<double>& t : star_design(c.parameters.size(), pairs.back()))
       design_points.push_back({{c.name, decode(c, t)}});
   }
   first_point.push_back(design_points.size());
@@ -307,7 +309,7 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
       delta.push_back(std::move(d));
       runs[c.name].insert(runs[c.name].end(), design[q].runs.begin(), design[q].runs.end());
     }
-    surrogates.emplace(c.name, StarSurrogate(c.parameters.size(), delta, interaction_pairs(c)));
+    surrogates.emplace(c.name, StarSurrogate(c.parameters.size(), delta, pairs[e]));
   }
   auto terms_of = [&](const std::vector<std::string>& set) {
     std::vector<Term> terms;

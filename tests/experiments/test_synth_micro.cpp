@@ -128,18 +128,28 @@ TEST_CASE("synth refuses bad truth files with exit status 2 and writes nothing")
   refused(head + R"("powders": {"P_5": {"parameters": {"e": 1.5}}}})", "/powders/P_5/parameters/e");
 }
 
+namespace {
+/// The .json files of a folder of the source tree, in name order.
+std::vector<std::filesystem::path> json_files(const std::string& folder) {
+  std::vector<std::filesystem::path> out;
+  for (const auto& e :
+       std::filesystem::directory_iterator(std::string(DEMCAL_SOURCE_DIR) + "/" + folder))
+    if (e.path().extension() == ".json") out.push_back(e.path());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+} // namespace
+
 TEST_CASE("The bundled truth files of the twins are valid truths") {
   int n = 0;
-  for (const auto& e :
-       std::filesystem::directory_iterator(std::string(DEMCAL_SOURCE_DIR) + "/experiments/truth"))
-    if (e.path().extension() == ".json") {
-      INFO(e.path().string());
-      const Truth t = load_truth(e.path().string());
-      CHECK(t.fidelity == "quick");
-      CHECK(t.tip_speeds_mm_s == std::vector<double>{100.0, 70.0, 40.0, 10.0});
-      CHECK(t.repeats == 8);
-      ++n;
-    }
+  for (const std::filesystem::path& f : json_files("experiments/truth")) {
+    INFO(f.string());
+    const Truth t = load_truth(f.string());
+    CHECK(t.fidelity == "quick");
+    CHECK(t.tip_speeds_mm_s == std::vector<double>{100.0, 70.0, 40.0, 10.0});
+    CHECK(t.repeats == 8);
+    ++n;
+  }
   CHECK(n == 3);
 }
 
@@ -147,30 +157,25 @@ TEST_CASE("The truth cases of the diagnosis benchmark are valid truths") {
   // bench/diagnosis/run.sh generates its datasets from these; a case that no longer loads would
   // only fail hours into the suite.
   int n = 0, with_effect = 0;
-  for (const auto& e : std::filesystem::directory_iterator(std::string(DEMCAL_SOURCE_DIR) +
-                                                           "/bench/diagnosis/cases"))
-    if (e.path().extension() == ".json") {
-      INFO(e.path().string());
-      const Truth t = load_truth(e.path().string());
-      CHECK(t.name == "bench_" + e.path().stem().string());
-      with_effect += !t.effects.empty();
-      ++n;
-    }
+  for (const std::filesystem::path& f : json_files("bench/diagnosis/cases")) {
+    INFO(f.string());
+    const Truth t = load_truth(f.string());
+    CHECK(t.name == "bench_" + f.stem().string());
+    with_effect += !t.effects.empty();
+    ++n;
+  }
   CHECK(n == 10);
   CHECK(with_effect == 9); // all but the null case
   // CI's smaller variants of three of them (tests/diagnosis/CMakeLists.txt).
   std::vector<std::string> ci;
-  for (const auto& e : std::filesystem::directory_iterator(std::string(DEMCAL_SOURCE_DIR) +
-                                                           "/tests/diagnosis/cases"))
-    if (e.path().extension() == ".json") {
-      INFO(e.path().string());
-      const Truth t = load_truth(e.path().string());
-      CHECK(t.name == "ci_" + e.path().stem().string());
-      CHECK(t.fidelity == "micro");
-      CHECK(std::filesystem::exists(std::string(DEMCAL_SOURCE_DIR) + "/bench/diagnosis/cases/" +
-                                    e.path().filename().string()));
-      ci.push_back(e.path().stem().string());
-    }
-  std::sort(ci.begin(), ci.end());
+  for (const std::filesystem::path& f : json_files("tests/diagnosis/cases")) {
+    INFO(f.string());
+    const Truth t = load_truth(f.string());
+    CHECK(t.name == "ci_" + f.stem().string());
+    CHECK(t.fidelity == "micro");
+    CHECK(std::filesystem::exists(std::string(DEMCAL_SOURCE_DIR) + "/bench/diagnosis/cases/" +
+                                  f.filename().string()));
+    ci.push_back(f.stem().string());
+  }
   CHECK(ci == std::vector<std::string>{"null", "out_of_library", "rate_dependence"});
 }
