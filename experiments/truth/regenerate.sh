@@ -7,22 +7,26 @@
 # files bit for bit. Cost at the quick preset: about 30 core-minutes per powder (the 10 mm/s test
 # is 80 s of simulated time) and 10 per mixing experiment; the truths run in parallel, each with
 # TWIN_JOBS simulations at a time (default 1). Resumable: each truth's simulations are stored in
-# out/twins/NAME.sqlite as they finish (synth --db), so an interrupted regeneration run again
-# computes only what is missing, and a finished one recomputes nothing.
+# experiments/truth/stores/NAME.sqlite as they finish (synth --db; TWIN_STORE_DIR moves them), so
+# an interrupted regeneration run again computes only what is missing, and a finished one
+# recomputes nothing. The stores are part of the repository: they are the record of every
+# simulation behind the bundled twins, and a regeneration that spans several sittings resumes
+# from them. Delete them (or point TWIN_STORE_DIR at an empty folder) to regenerate from scratch.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 build=${1:-build}
 shift || true
 truths=("$@")
 if [ ${#truths[@]} -eq 0 ]; then truths=(experiments/truth/*.json); fi
-mkdir -p out/twins
+stores=${TWIN_STORE_DIR:-experiments/truth/stores}
+mkdir -p out/twins "$stores"
 pids=()
 for t in "${truths[@]}"; do
   name=$(basename "$t" .json)
   (
     start=$(date +%s)
     "$build/bin/demcal" synth --truth "$t" --out "out/twins/$name.json" --threads 1 \
-      --jobs "${TWIN_JOBS:-1}" --db "out/twins/$name.sqlite" \
+      --jobs "${TWIN_JOBS:-1}" --db "$stores/$name.sqlite" \
       --source "synthetic twin, not a measurement: demcal synth --truth $t --update experiments/data (quick preset; experiments/truth/regenerate.sh, docs/truth.md)" \
       --update experiments/data > "out/twins/$name.log" 2>&1
     echo "$name: $(( $(date +%s) - start )) s wall" >> "out/twins/$name.log"
