@@ -4,8 +4,8 @@
 # measurements of the bundled material files and the bundled mixing files it names.
 #   bash experiments/truth/regenerate.sh [BUILD_DIR] [TRUTH ...]
 # Default: every truth file here, build/. Deterministic: the same binary and truth give the same
-# files bit for bit. Cost at the quick preset: about 30 core-minutes per powder (the 10 mm/s test
-# is 80 s of simulated time) and 10 per mixing experiment; the truths run in parallel, each with
+# files bit for bit. Cost at the quick preset: about 45 core-minutes per powder (30 of them the
+# 10 mm/s test, 80 s of simulated time) and 10 per mixing experiment, about 5 core-hours in all; the truths run in parallel, each with
 # TWIN_JOBS simulations at a time (default 1). Resumable: each truth's simulations are stored in
 # experiments/truth/stores/NAME.sqlite as they finish (synth --db; TWIN_STORE_DIR moves them), so
 # an interrupted regeneration run again computes only what is missing, and a finished one
