@@ -101,11 +101,12 @@ std::vector<Observation> Evaluator::evaluate(const std::vector<PlannedRun>& runs
     o.reused = true;
     for (const db::Response& r : rec->responses)
       if (!r.is_curve()) o.scalars[r.name] = r.value;
-    ++tally_.reused;
+    const bool new_here = tally_.counted.insert(id.value).second;
+    if (new_here) ++tally_.reused;
     ++p.reused;
     ++p.done;
     if (o.status == db::RunStatus::failed) {
-      ++tally_.failed;
+      if (new_here) ++tally_.failed;
       ++p.failed;
     }
     report(label(i) + (o.status == db::RunStatus::failed ? " stored as failed: " + o.reason
@@ -174,6 +175,7 @@ std::vector<Observation> Evaluator::evaluate(const std::vector<PlannedRun>& runs
         responses.push_back(db::Response::curve_of(name, std::move(points)));
       }
     }
+    tally_.counted.insert(o.id.value);
     ++tally_.computed;
     ++computed_here;
     ++p.done;

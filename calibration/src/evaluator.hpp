@@ -7,6 +7,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -39,9 +40,12 @@ struct Observation {
   bool reused = false;
 };
 
-/// Counters over a whole campaign call.
+/// Counters over a whole campaign call, of distinct runs: a run that several batches share (a
+/// refinement design whose centre is the optimum an earlier round verified) counts once, so that
+/// computed + reused is the number of runs the call used.
 struct Tally {
   std::size_t computed = 0, reused = 0, failed = 0;
+  std::set<std::int64_t> counted; // ids of the runs already in the counts
 };
 
 class Evaluator {

@@ -648,3 +648,41 @@ TEST_CASE("A quadratic surrogate on a Box-Behnken design calibrates a curved res
   CHECK(s.runs == 13 * s.rounds.size() + s.rounds.size());
   CHECK(store.runs({}, false).size() == s.runs);
 }
+
+TEST_CASE("A run that two rounds share counts once in the summary",
+          "[calibration][campaign][resume]") {
+  // A cubic response that round 0's quadratic surface cannot verify within the tolerance, so
+  // that a refinement round runs; its Box-Behnken design is centred on round 0's optimum, whose
+  // verification run it therefore reuses (the P_32 BBD campaign of docs/calibrate.md: 115 runs,
+  // which the summary once counted as 116).
+  TempDir dir;
+  const std::string path = dir.file("s.sqlite");
+  json c;
+  c["simulator"] = json::parse(R"({"kind": "analytic",
+    "offsets": {"x1": 0.5, "x2": 0.5, "x3": 0.5}, "scales": {"x1": 0.5, "x2": 0.5, "x3": 0.5},
+    "responses": {"y": {"constant": 10, "terms": [
+      {"of": ["x1"], "coefficient": 3}, {"of": ["x2"], "coefficient": -2},
+      {"of": ["x3"], "coefficient": 1}, {"of": ["x1", "x1", "x1"], "coefficient": 4}]}}})");
+  c["factors"] = json::parse(R"([{"name": "x1", "low": 0, "high": 1},
+    {"name": "x2", "low": 0, "high": 1}, {"name": "x3", "low": 0, "high": 1}])");
+  c["design"] = "bbd";
+  c["surrogate"] = "quadratic";
+  c["optimizer"] = {{"algorithm", "slsqp"}, {"multistart", 2}};
+  c["targets"] = {{{"response", "y"}, {"measured", 13.5}}};
+  c["tolerance"] = 0.01;
+  c["refine"] = 2;
+  const Summary s = run_in(path, c);
+  INFO(s.to_json().dump(2));
+  REQUIRE(s.rounds.size() >= 2);
+  // 13 distinct runs per Box-Behnken design (its 3 centre points are one) and a verification
+  // run per round, less the runs a refinement design shares with what came before.
+  CHECK(s.runs < 14 * s.rounds.size());
+  const db::Store store(path, db::OpenMode::read_only);
+  CHECK(store.runs({}, false).size() == s.runs);
+  CHECK(s.computed == s.runs);
+  CHECK(s.reused == 0);
+  const Summary again = run_in(path, c);
+  CHECK(again.computed == 0);
+  CHECK(again.reused == s.runs);
+  CHECK(again.runs == s.runs);
+}
