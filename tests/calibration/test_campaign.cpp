@@ -613,23 +613,36 @@ TEST_CASE("A shared run whose process died while the campaign waited for it is c
   CHECK(store.run(id)->attempts == 2); // taken over in the same row
 }
 
+namespace {
+
+/// A Box-Behnken campaign with a quadratic surrogate matching y = `measured` over the factors x1,
+/// x2, x3 of the analytic simulator `simulator`.
+json bbd_campaign(const char* simulator, const char* factors, double measured) {
+  json c;
+  c["simulator"] = json::parse(simulator);
+  c["factors"] = json::parse(factors);
+  c["design"] = "bbd";
+  c["surrogate"] = "quadratic";
+  c["optimizer"] = {{"algorithm", "slsqp"}, {"multistart", 2}};
+  c["targets"] = {{{"response", "y"}, {"measured", measured}}};
+  return c;
+}
+
+} // namespace
+
 TEST_CASE("A quadratic surrogate on a Box-Behnken design calibrates a curved response",
           "[calibration][campaign]") {
   TempDir dir;
   const std::string path = dir.file("s.sqlite");
-  json c;
-  c["simulator"] = json::parse(R"({"kind": "analytic",
+  json c = bbd_campaign(R"({"kind": "analytic",
     "offsets": {"x1": 0.5, "x2": 0.5}, "scales": {"x1": 0.5, "x2": 0.5},
     "responses": {"y": {"constant": 10, "noise_sd": 0.01, "terms": [
       {"of": ["x1"], "coefficient": 3}, {"of": ["x2"], "coefficient": -2},
       {"of": ["x3"], "coefficient": 0.2}, {"of": ["x1", "x1"], "coefficient": 1.5},
-      {"of": ["x1", "x2"], "coefficient": 1}, {"of": ["x3", "x3"], "coefficient": -0.01}]}}})");
-  c["factors"] = json::parse(R"([{"name": "x1", "low": 0, "high": 1},
-    {"name": "x2", "low": 0, "high": 1}, {"name": "x3", "low": 1, "high": 10, "scale": "log"}])");
-  c["design"] = "bbd";
-  c["surrogate"] = "quadratic";
-  c["optimizer"] = {{"algorithm", "slsqp"}, {"multistart", 2}};
-  c["targets"] = {{{"response", "y"}, {"measured", 13.0}}};
+      {"of": ["x1", "x2"], "coefficient": 1}, {"of": ["x3", "x3"], "coefficient": -0.01}]}}})",
+                        R"([{"name": "x1", "low": 0, "high": 1},
+    {"name": "x2", "low": 0, "high": 1}, {"name": "x3", "low": 1, "high": 10, "scale": "log"}])",
+                        13.0);
   c["tolerance"] = 0.5;
   c["refine"] = {{"rounds", 2}, {"fit", "all"}};
   const Summary s = run_in(path, c);
@@ -657,18 +670,14 @@ TEST_CASE("A run that two rounds share counts once in the summary",
   // which the summary once counted as 116).
   TempDir dir;
   const std::string path = dir.file("s.sqlite");
-  json c;
-  c["simulator"] = json::parse(R"({"kind": "analytic",
+  json c = bbd_campaign(R"({"kind": "analytic",
     "offsets": {"x1": 0.5, "x2": 0.5, "x3": 0.5}, "scales": {"x1": 0.5, "x2": 0.5, "x3": 0.5},
     "responses": {"y": {"constant": 10, "terms": [
       {"of": ["x1"], "coefficient": 3}, {"of": ["x2"], "coefficient": -2},
-      {"of": ["x3"], "coefficient": 1}, {"of": ["x1", "x1", "x1"], "coefficient": 4}]}}})");
-  c["factors"] = json::parse(R"([{"name": "x1", "low": 0, "high": 1},
-    {"name": "x2", "low": 0, "high": 1}, {"name": "x3", "low": 0, "high": 1}])");
-  c["design"] = "bbd";
-  c["surrogate"] = "quadratic";
-  c["optimizer"] = {{"algorithm", "slsqp"}, {"multistart", 2}};
-  c["targets"] = {{{"response", "y"}, {"measured", 13.5}}};
+      {"of": ["x3"], "coefficient": 1}, {"of": ["x1", "x1", "x1"], "coefficient": 4}]}}})",
+                        R"([{"name": "x1", "low": 0, "high": 1},
+    {"name": "x2", "low": 0, "high": 1}, {"name": "x3", "low": 0, "high": 1}])",
+                        13.5);
   c["tolerance"] = 0.01;
   c["refine"] = 2;
   const Summary s = run_in(path, c);
