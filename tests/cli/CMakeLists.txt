@@ -3,6 +3,9 @@
 set(EXPECT ${CMAKE_CURRENT_SOURCE_DIR}/expect.sh)
 set(BAD ${CMAKE_CURRENT_SOURCE_DIR}/bad)
 set(DEMCAL $<TARGET_FILE:demcal>)
+# The tests' common output folder exists before any of them runs, so that each also runs alone
+# (`ctest -R cli:campaign_example`), not only after one that creates it.
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/cli_out)
 function(demcal_cli_test name status pattern)
   add_test(NAME cli:${name} COMMAND ${EXPECT} ${status} ${pattern} ${ARGN})
   set_tests_properties(cli:${name} PROPERTIES LABELS integration)
