@@ -9,7 +9,9 @@ namespace demcal::cli {
 
 struct Command {
   const char* name;
-  const char* summary;
+  const char* summary;    // one line of `demcal --help`
+  const char* usage;      // `demcal NAME --help`: every form and option of the command
+  const char* docs;       // the user documentation that explains the options, defaults and output
   int (*run)(Args& args); // returns the exit status; throws InputError for bad input (exit 2)
 };
 

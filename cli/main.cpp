@@ -30,6 +30,16 @@ int main(int argc, char** argv) {
   }
   for (const auto& c : demcal::cli::commands()) {
     if (c.name != std::string(argv[1])) continue;
+    // `demcal NAME --help` anywhere on the line (also after a subcommand: `runs show --help`)
+    // prints the command's usage instead of running it.
+    for (int i = 2; i < argc; ++i)
+      if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
+        // The summary is "what it does: short synopsis"; the usage above replaces the synopsis.
+        const std::string what(c.summary, std::strcspn(c.summary, ":"));
+        std::printf("usage:\n%s\n\n%s.\nOptions, defaults, outputs and exit statuses: %s\n",
+                    c.usage, what.c_str(), c.docs);
+        return 0;
+      }
     try {
       demcal::cli::Args args(argc, argv, 2);
       return c.run(args);

@@ -77,3 +77,7 @@ set_tests_properties(cli:vtk_files PROPERTIES LABELS integration DEPENDS cli:sim
 demcal_cli_test(campaign_example 0 "verified error: 2.93 %"
   ${DEMCAL} campaigns run --config ${CMAKE_SOURCE_DIR}/examples/calibration/analytic_seed.json
   --db ${CMAKE_BINARY_DIR}/cli_out/campaign_example.sqlite)
+
+# `demcal NAME --help` for every command, and every option of the command sources in a usage.
+add_test(NAME cli:help COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/help.sh ${DEMCAL} ${CMAKE_SOURCE_DIR}/cli)
+set_tests_properties(cli:help PROPERTIES LABELS integration)
