@@ -33,7 +33,7 @@ const char* kUsage =
     "linear|interaction|quadratic] [--optimizer cobyla|bobyqa|slsqp|direct|ipopt] [--fidelity "
     "quick] [--jobs N] [--executor local|mpi] [--db FILE] [--refine K] [--tolerance PERCENT] "
     "[--out DIR] [--seed N] "
-    "[--no-bulk-density] [--stroke MM] [--json]";
+    "[--no-bulk-density] [--stroke MM] [--replicates N] [--json]";
 
 } // namespace
 
@@ -54,6 +54,7 @@ int cmd_calibrate(Args& args) {
   // A shorter stroke is for quick looks and tests on targets measured at that stroke (E_T of
   // another stroke is another quantity).
   s.stroke_mm = args.number("--stroke", s.stroke_mm, 1.0, 80.0);
+  s.replicates = static_cast<int>(args.integer("--replicates", s.replicates, 1, 100));
   const bool json = args.flag("--json");
   const auto out_opt = args.value("--out");
   args.finish();

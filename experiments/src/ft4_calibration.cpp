@@ -121,6 +121,7 @@ nlohmann::json ft4_campaign_document(const MaterialFile& material, const Ft4Meas
           {"tolerance", s.tolerance_percent},
           {"refine", s.refine},
           {"seed", s.seed},
+          {"replicates", s.replicates},
           {"on_failure", "continue"},
           {"data", ft4_targets_dataset(material, data, targets)}};
 }

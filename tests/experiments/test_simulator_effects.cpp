@@ -6,7 +6,9 @@
 #include <catch2/catch.hpp>
 #include <nlohmann/json.hpp>
 
+#include "demcal/calibration/config.hpp"
 #include "demcal/experiments/effects.hpp"
+#include "demcal/experiments/ft4_calibration.hpp"
 #include "demcal/experiments/ft4_simulator.hpp"
 #include "demcal/util/error.hpp"
 #include "demcal/util/json_input.hpp"
@@ -181,4 +183,32 @@ TEST_CASE("rate_dependence through a campaign parameter is the identity at 100 m
   CHECK(with.scalars.at("E_T") == plain.scalars.at("E_T"));
   CHECK(with.scalars.at("bulk_density") == plain.scalars.at("bulk_density"));
   CHECK(with.curves.at("E_c") == plain.curves.at("E_c"));
+}
+
+TEST_CASE("calibrate's replicates reach the campaign and the default keeps its identity",
+          "[unit]") {
+  const MaterialFile m = load_material("P_32");
+  const Ft4Measurements targets = ft4_targets(m.data);
+  const calibration::SimulatorRegistry registry(
+      {calibration::builtin_simulator_kinds(), simulator_kinds()});
+  auto campaign_of = [&](int replicates) {
+    CalibrateSettings s;
+    s.fidelity = "micro";
+    s.replicates = replicates;
+    return calibration::parse_campaign(ft4_campaign_document(m, targets, s), "calibrate", registry);
+  };
+  const calibration::CampaignFile one = campaign_of(1), four = campaign_of(4);
+  CHECK(one.options.replicates == 1);
+  CHECK(four.options.replicates == 4);
+  const calibration::Campaign c1 = calibration::make_campaign(one);
+  const calibration::Campaign c4 = calibration::make_campaign(four);
+  // Four seeds per point: four times the design's runs, and another campaign.
+  CHECK(c4.initial_runs() == 4 * c1.initial_runs());
+  CHECK(c4.name() != c1.name());
+  // The document without replicates (every campaign stored before the option) is the same
+  // campaign as replicates 1.
+  nlohmann::json legacy = ft4_campaign_document(m, targets, CalibrateSettings{.fidelity = "micro"});
+  legacy.erase("replicates");
+  CHECK(calibration::make_campaign(calibration::parse_campaign(legacy, "old", registry)).name() ==
+        c1.name());
 }
