@@ -7,7 +7,8 @@
 # converges: calibrate exits 0 with its verified error within the tolerance. Prints one table row
 # per material and preset and writes them to out/reachability/results.md.
 #   bench/campaign/reachability.sh [BUILD_DIR] [PRESET ...]      (default: micro)
-# REACH_MATERIALS="P_32 P_5" checks only those; REACH_STORE_DIR moves the stores.
+# REACH_MATERIALS="P_32 P_5" checks only those; REACH_STORE_DIR moves the stores; REACH_ARGS
+# adds calibrate options (e.g. "--replicates 4" at micro, whose seed scatter exceeds 3 %).
 # Cost on 2 cores: about 5 minutes per material at micro, about 35 at quick.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -20,6 +21,9 @@ demcal="$build/bin/demcal"
 out=out/reachability
 stores=${REACH_STORE_DIR:-bench/campaign/stores}
 mkdir -p "$out" "$stores"
+extra=()
+# shellcheck disable=SC2206 # options, one per word
+[ -n "${REACH_ARGS:-}" ] && extra=($REACH_ARGS)
 materials=()
 for f in experiments/data/materials/*.json; do materials+=("$(basename "$f" .json)"); done
 # shellcheck disable=SC2206 # names, one per word
@@ -35,7 +39,7 @@ for preset in "${presets[@]}"; do
     log="$out/$m.$preset.log"
     start=$(date +%s)
     rc=0
-    "$demcal" calibrate --material "$m" --fidelity "$preset" \
+    "$demcal" calibrate --material "$m" --fidelity "$preset" "${extra[@]}" \
       --db "$stores/reach_$preset.sqlite" --out "$out/$m.$preset" > "$log" 2>&1 ||
       rc=$?
     wall=$(($(date +%s) - start))
