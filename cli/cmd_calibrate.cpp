@@ -136,6 +136,14 @@ int cmd_calibrate(Args& args) {
                      s.optimizer + " --fidelity " + s.fidelity + " --refine " +
                      std::to_string(s.refine) + " --tolerance " + fmt_g(s.tolerance_percent, 6) +
                      " --db " + store.path();
+  // The options that enter the campaign's identity, where they differ from their defaults, so
+  // that the command reproduces this campaign and not another.
+  const experiments::CalibrateSettings defaults;
+  if (s.seed != defaults.seed) rin.command_line += " --seed " + std::to_string(s.seed);
+  if (!s.bulk_density_target) rin.command_line += " --no-bulk-density";
+  if (s.stroke_mm != defaults.stroke_mm) rin.command_line += " --stroke " + fmt_g(s.stroke_mm, 6);
+  if (s.replicates != defaults.replicates)
+    rin.command_line += " --replicates " + std::to_string(s.replicates);
   calibration::write_calibration_report(out, rin);
 
   if (json) {

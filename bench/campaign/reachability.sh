@@ -22,8 +22,7 @@ out=out/reachability
 stores=${REACH_STORE_DIR:-bench/campaign/stores}
 mkdir -p "$out" "$stores"
 extra=()
-# shellcheck disable=SC2206 # options, one per word
-[ -n "${REACH_ARGS:-}" ] && extra=($REACH_ARGS)
+[ -n "${REACH_ARGS:-}" ] && read -r -a extra <<<"$REACH_ARGS"
 materials=()
 for f in experiments/data/materials/*.json; do materials+=("$(basename "$f" .json)"); done
 # shellcheck disable=SC2206 # names, one per word
@@ -49,9 +48,9 @@ for preset in "${presets[@]}"; do
       exit 1
     fi
     [ "$rc" -eq 0 ] || status=1
-    python3 - "$m" "$preset" "$rc" "$wall" "$log" "$out/$m.$preset/report.md" >> "$results" <<'PY'
+    python3 - "$m" "$preset" "$rc" "$wall" "$log" >> "$results" <<'PY'
 import re, sys
-m, preset, rc, wall, log, report = sys.argv[1:]
+m, preset, rc, wall, log = sys.argv[1:]
 text = open(log).read()
 err = re.findall(r"^verified error: (.*)$", text, re.M)
 runs = re.findall(r"^campaign .*?: (\d+) runs \(", text, re.M)

@@ -10,14 +10,39 @@
 #   - `git diff --exit-code experiments/data experiments/truth/baseline` says whether the bundled
 #     files came out the same, byte for byte.
 #   bash experiments/truth/recheck.sh [BUILD_DIR] [TIP_SPEED_MM_S] [--mixing]
-# Exit status 0 only when both agree. The complete check is a regeneration from empty stores
+# Exit status 0 only when both agree; 2 when the stores are missing or incomplete or the bundled
+# files already differ from the commit. The complete check is a regeneration from empty stores
 # (TWIN_STORE_DIR=out/fresh bash experiments/truth/regenerate.sh), about 5.5 core-hours.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-build=${1:-build}
-speed=${2:-100}
-mixing=${3:-}
+mixing=""
+positional=()
+for a in "$@"; do
+  case "$a" in --mixing) mixing=--mixing ;; *) positional+=("$a") ;; esac
+done
+build=${positional[0]:-build}
+speed=${positional[1]:-100}
 src=experiments/truth/stores
+shopt -s nullglob
+stores=("$src"/*.sqlite)
+if [ ${#stores[@]} -eq 0 ]; then
+  echo "recheck: no stores in $src: run experiments/truth/regenerate.sh first" >&2
+  exit 2
+fi
+pending=0
+for db in "${stores[@]}"; do
+  pending=$((pending + $(sqlite3 "$db" "SELECT count(*) FROM runs WHERE status <> 'done'")))
+done
+if [ "$pending" -gt 0 ]; then
+  echo "recheck: the stores hold $pending run(s) not done: finish regenerate.sh first, or the" \
+    "check becomes a regeneration of everything missing" >&2
+  exit 2
+fi
+if ! git diff --quiet experiments/data experiments/truth/baseline; then
+  echo "recheck: experiments/data or experiments/truth/baseline differ from the commit; the" \
+    "check compares the regenerated files with the committed ones" >&2
+  exit 2
+fi
 dir=out/twins-recheck
 rm -rf "$dir"
 mkdir -p "$dir"
@@ -28,7 +53,7 @@ responses="SELECT r.config_hash, x.name, quote(x.value), coalesce(x.curve, '') F
   JOIN responses x ON x.run_id = r.id WHERE r.status = 'done' AND ($where)
   ORDER BY r.config_hash, x.name"
 deleted=0
-for db in "$src"/*.sqlite; do
+for db in "${stores[@]}"; do
   name=$(basename "$db")
   sqlite3 "$db" ".backup '$dir/$name'"
   sqlite3 "$dir/$name" "$responses" > "$dir/${name%.sqlite}.before"
@@ -37,7 +62,7 @@ for db in "$src"/*.sqlite; do
   deleted=$((deleted + n))
 done
 if [ "$deleted" -eq 0 ]; then
-  echo "recheck: no run at $speed mm/s in $src: nothing to recompute" >&2
+  echo "recheck: no run at $speed mm/s${mixing:+ and no mixing run} in $src: nothing to recompute" >&2
   exit 2
 fi
 start=$(date +%s)

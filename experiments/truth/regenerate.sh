@@ -19,12 +19,13 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 build=${1:-build}
 shift || true
-truths=("$@")
-if [ ${#truths[@]} -eq 0 ]; then
-  for t in experiments/truth/*.json experiments/truth/baseline/*.json; do
-    case "$t" in *.prediction.json) ;; *) truths+=("$t") ;; esac
-  done
-fi
+named=("$@")
+if [ ${#named[@]} -eq 0 ]; then named=(experiments/truth/*.json experiments/truth/baseline/*.json); fi
+# A baseline's prediction sits next to it and is output, not a truth (also when a glob names it).
+truths=()
+for t in "${named[@]}"; do
+  case "$t" in *.prediction.json) ;; *) truths+=("$t") ;; esac
+done
 stores=${TWIN_STORE_DIR:-experiments/truth/stores}
 mkdir -p out/twins "$stores"
 pids=()

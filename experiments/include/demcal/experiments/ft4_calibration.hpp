@@ -66,9 +66,9 @@ struct CalibrateSettings {
   /// The test's stroke [mm]: the data's (70 for the instrument; shorter only for data
   /// synthesised with the same stroke, as diagnose --stroke).
   double stroke_mm = 70.0;
-  /// FT4 tests per point, at seeds seed .. seed + replicates - 1: the fits and the verification
-  /// use their mean, which is what a preset whose seed-to-seed scatter exceeds the tolerance
-  /// needs (micro: CV 5 %, docs/calibrate.md).
+  /// FT4 tests per point, at seeds seed .. seed + replicates - 1: the surrogates are fitted to
+  /// every one and the verification uses the mean of the optimum's, which is what a preset whose
+  /// seed-to-seed scatter exceeds the tolerance needs (micro: CV 5 %, docs/calibrate.md).
   int replicates = 1;
 };
 
