@@ -28,12 +28,8 @@ namespace demcal::cli {
 
 namespace {
 
-const char* kUsage =
-    "calibrate --material NAME [--data FILE|DIR] [--design pb12|pb20|bbd|ccd|lhs:N] [--surrogate "
-    "linear|interaction|quadratic] [--optimizer cobyla|bobyqa|slsqp|direct|ipopt] [--fidelity "
-    "quick] [--jobs N] [--executor local|mpi] [--db FILE] [--refine K] [--tolerance PERCENT] "
-    "[--out DIR] [--seed N] "
-    "[--no-bulk-density] [--stroke MM] [--replicates N] [--json]";
+// The command table's usage (commands.cpp), the one `demcal calibrate --help` prints.
+const std::string kUsage = usage_line("calibrate");
 
 } // namespace
 

@@ -28,9 +28,8 @@ namespace demcal::cli {
 
 namespace {
 
-const char* kUsage =
-    "campaigns run --config FILE.json [--db FILE] [--jobs N] [--executor local|mpi] "
-    "[--json]";
+// The command table's usage (commands.cpp), the one `demcal campaigns --help` prints.
+const std::string kUsage = usage_line("campaigns");
 
 } // namespace
 

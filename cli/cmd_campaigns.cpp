@@ -16,8 +16,8 @@ namespace demcal::cli {
 
 namespace {
 
-const char* kUsage = "campaigns list|show ID [--db FILE] [--json]  or  campaigns run --config FILE "
-                     "[--jobs N] [--db FILE] [--json]";
+// The command table's usage (commands.cpp), the one `demcal campaigns --help` prints.
+const std::string kUsage = usage_line("campaigns");
 
 std::string seeds_text(const std::vector<std::int64_t>& seeds) {
   std::string s;

@@ -28,8 +28,8 @@ namespace demcal::cli {
 
 namespace {
 
-const char* kUsage = "compare [--campaign NAME|ID] [--round R] [--validate N] [--seed S] "
-                     "[--jobs N] [--db FILE] [--json] [--out DIR]";
+// The command table's usage (commands.cpp), the one `demcal compare --help` prints.
+const std::string kUsage = usage_line("compare");
 
 // Seeds are stored as JSON numbers and SQLite integers; 2^53 keeps them exact in both.
 constexpr long long kMaxSeed = 9007199254740992LL;

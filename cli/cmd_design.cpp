@@ -18,9 +18,8 @@ namespace demcal::cli {
 
 namespace {
 
-const char* kUsage = "design --design pb12|pb20|pb24|bbd|ccd|ff|lhs:N --factors FILE.json "
-                     "[--ccd rotatable|face|inscribed] [--center N] [--replicates N] "
-                     "[--randomize] [--seed N] [--coded] [--csv|--json]";
+// The command table's usage (commands.cpp), the one `demcal design --help` prints.
+const std::string kUsage = usage_line("design");
 
 std::string describe(const doe::Design& d) {
   std::string s = d.kind + ": " + std::to_string(d.runs()) + " runs, " +

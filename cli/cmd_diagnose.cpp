@@ -21,12 +21,8 @@ namespace demcal::cli {
 
 namespace {
 
-const char* kUsage =
-    "diagnose --data FILE|DIR [--material M | --calibration ID] [--parameters M=FILE,...] "
-    "[--holdout SPEC] [--fidelity quick] [--jobs N] [--executor local|mpi] [--db FILE] "
-    "[--out DIR] [--replicas N] "
-    "[--input-samples N] [--u-num FRACTION] [--stroke MM] [--candidates EFFECT,...|none] "
-    "[--test-split SPEC] [--no-base-refit]";
+// The command table's usage (commands.cpp), the one `demcal diagnose --help` prints.
+const std::string kUsage = usage_line("diagnose");
 
 } // namespace
 

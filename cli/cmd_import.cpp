@@ -20,12 +20,10 @@ namespace demcal::cli {
 
 namespace {
 
-const char* kImportUsage =
-    "import ft4 --csv FILE --material NAME [--columns FIELD=HEADER,...] [--source TEXT] [--out "
-    "FILE.json] | import mixing --csv FILE --experiment FILE|NAME [--columns FIELD=HEADER,...] "
-    "[--source TEXT] [--out FILE.json]";
-const char* kExportUsage = "export ft4 --material NAME [--data FILE|DIR] [--out FILE.csv] | export "
-                           "mixing --experiment FILE|NAME [--data FILE|DIR] [--out FILE.csv]";
+// The command table's usage (commands.cpp), the one `demcal import --help` prints.
+const std::string kImportUsage = usage_line("import");
+// The command table's usage (commands.cpp), the one `demcal export --help` prints.
+const std::string kExportUsage = usage_line("export");
 
 /// The document to --out (a summary on stdout) or, without --out, to stdout (the summary on
 /// stderr, so that stdout stays the document alone).

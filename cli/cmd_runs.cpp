@@ -19,8 +19,8 @@ namespace demcal::cli {
 
 namespace {
 
-const char* kUsage = "runs list|show ID|export [--db FILE] [--material M] [--campaign C] "
-                     "[--status S] [--json|--csv]";
+// The command table's usage (commands.cpp), the one `demcal runs --help` prints.
+const std::string kUsage = usage_line("runs");
 
 /// RFC 4180: a field with a comma, quote or line break is quoted, quotes doubled.
 std::string csv_field(const std::string& s) {

@@ -22,11 +22,8 @@ namespace demcal::cli {
 
 namespace {
 
-const char* kUsage =
-    "simulate ft4 --material NAME | --params FILE.json [--tip-speed MM_S] [--fidelity "
-    "micro|quick|standard|paper] [--seed N] [--out DIR] [--vtk] [--threads N] [--conditioning] "
-    "[--sequence paper|MM_S,MM_S,...] [--split delete|sweep] [--fill N] [--blade FILE.json] "
-    "[--blade-stl FILE.stl] [--export-blade FILE.stl] [--dt-fraction F] [--stroke MM]";
+// The command table's usage (commands.cpp), the one `demcal simulate --help` prints.
+const std::string kUsage = usage_line("simulate");
 
 /// On a terminal: one bar redrawn in place with the phase and an ETA for the phase; otherwise one
 /// plain line per phase.

@@ -23,13 +23,8 @@ namespace demcal::cli {
 
 namespace {
 
-const char* kUsage =
-    "simulate mixer --powders A.json B.json | --materials NAME_A NAME_B [--rpm N] [--stops "
-    "t1,t2,...] [--fidelity micro|quick|standard|paper] [--seed N] [--out DIR] [--vtk] "
-    "[--threads N] [--masses G_A,G_B] [--colour-a L,a,b] [--colour-b L,a,b] [--cross-rule "
-    "average|geometric|first|second] [--colour-mixing linear_lab|linear_xyz|power] "
-    "[--colour-exponent X] [--depth MM] [--geometry FILE.json] [--agitator-stl FILE.stl] "
-    "[--export-agitator FILE.stl] [--measured FILE.csv] [--dt-fraction F]";
+// The command table's usage (commands.cpp), the one `demcal simulate --help` prints.
+const std::string kUsage = usage_line("simulate");
 
 std::vector<double> parse_list(const std::string& flag, const std::string& text, double lo,
                                double hi, const std::string& what) {

@@ -25,9 +25,8 @@ namespace demcal::cli {
 
 namespace {
 
-const char* kUsage = "synth --truth TRUTH.json --out DATASET.json|DIR [--fidelity "
-                     "micro|quick|standard|paper] [--seed N] [--threads N] [--jobs N] "
-                     "[--executor local|mpi] [--db FILE] [--source TEXT] [--update DATA_DIR]";
+// The command table's usage (commands.cpp), the one `demcal synth --help` prints.
+const std::string kUsage = usage_line("synth");
 
 } // namespace
 

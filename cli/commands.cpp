@@ -102,4 +102,25 @@ std::span<const Command> commands() {
   return kCommands;
 }
 
+std::string usage_line(const std::string& name) {
+  for (const Command& c : kCommands) {
+    if (name != c.name) continue;
+    std::string out;
+    bool folding = false;
+    for (const char* p = c.usage; *p; ++p) {
+      if (*p == '\n') {
+        folding = true;
+      } else if (folding && *p == ' ') {
+        continue;
+      } else {
+        if (folding) out += ' ';
+        folding = false;
+        out += *p;
+      }
+    }
+    return out;
+  }
+  return {};
+}
+
 } // namespace demcal::cli

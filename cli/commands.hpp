@@ -16,6 +16,9 @@ struct Command {
 };
 
 std::span<const Command> commands();
+/// The usage of command `name` on one line, as error messages quote it: the table's multi-line
+/// usage with each line break and its indentation folded to a space. Empty for an unknown name.
+std::string usage_line(const std::string& name);
 
 int cmd_simulate(Args& args);
 int cmd_design(Args& args);
