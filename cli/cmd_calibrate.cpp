@@ -51,6 +51,7 @@ int cmd_calibrate(Args& args) {
   // another stroke is another quantity).
   s.stroke_mm = args.number("--stroke", s.stroke_mm, 1.0, 80.0);
   s.replicates = static_cast<int>(args.integer("--replicates", s.replicates, 1, 100));
+  s.verify_replicates = static_cast<int>(args.integer("--verify-replicates", 0, 1, 100));
   const bool json = args.flag("--json");
   const auto out_opt = args.value("--out");
   args.finish();
@@ -140,6 +141,8 @@ int cmd_calibrate(Args& args) {
   if (s.stroke_mm != defaults.stroke_mm) rin.command_line += " --stroke " + fmt_g(s.stroke_mm, 6);
   if (s.replicates != defaults.replicates)
     rin.command_line += " --replicates " + std::to_string(s.replicates);
+  if (s.verify_replicates != defaults.verify_replicates)
+    rin.command_line += " --verify-replicates " + std::to_string(s.verify_replicates);
   calibration::write_calibration_report(out, rin);
 
   if (json) {

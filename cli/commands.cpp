@@ -34,7 +34,7 @@ const Command kCommands[] = {
      "                 [--optimizer cobyla|bobyqa|slsqp|direct|ipopt] [--fidelity quick]\n"
      "                 [--jobs N] [--executor local|mpi] [--db FILE] [--refine 3] [--tolerance 3]\n"
      "                 [--out DIR] [--seed N] [--no-bulk-density] [--stroke MM] [--replicates 1]\n"
-     "                 [--json]",
+     "                 [--verify-replicates N] [--json]",
      "docs/calibrate.md", cmd_calibrate},
     {"import",
      "measured data from CSV: import ft4 --csv FILE --material NAME [--columns MAP] [--out FILE]; "

@@ -177,6 +177,9 @@ Campaign::Campaign(const Simulator& simulator, Options options)
   if (o.multistart < 1) throw InputError("multistart must be >= 1");
   if (o.jobs < 1) throw InputError("jobs must be >= 1");
   if (o.replicates < 1) throw InputError("replicates must be >= 1");
+  if (o.verify_replicates && (*o.verify_replicates < 1 || *o.verify_replicates > 100))
+    throw InputError("verify_replicates " + std::to_string(*o.verify_replicates) +
+                     " out of range; allowed: [1, 100]");
   if (o.seed < 0) throw InputError("seed must be >= 0");
   if (o.refine.rounds < 0) throw InputError("refine rounds must be >= 0");
   if (!(o.refine.scale > 0.0 && o.refine.scale <= 1.0))
@@ -273,6 +276,8 @@ Campaign::Campaign(const Simulator& simulator, Options options)
       {"replicates", o.replicates},
       {"on_failure", to_string(o.on_failure)},
   };
+  // Only when set: a campaign stored before the option existed keeps its identity.
+  if (o.verify_replicates) config_["verify_replicates"] = *o.verify_replicates;
   config_hash_ = db::canonical_hash(config_);
   name_ = o.name.empty() ? "campaign-" + config_hash_.substr(0, 12) : o.name;
 }
@@ -295,6 +300,8 @@ public:
     experiment_ = sim_.configuration();
     for (int i = 0; i < o_.replicates; ++i)
       seeds_.push_back(o_.seed + i);
+    for (int i = 0; i < o_.verify_replicates.value_or(o_.replicates); ++i)
+      verify_seeds_.push_back(o_.seed + i);
   }
 
   void run() {
@@ -638,7 +645,7 @@ private:
     progress(Progress::Stage::verify, r,
              "verifying the optimum (predicted error " + fmt_f(100.0 * os.error, 2) + " %)");
     std::vector<PlannedRun> runs;
-    for (std::int64_t seed : seeds_)
+    for (std::int64_t seed : verify_seeds_)
       runs.push_back(planned(os.x, seed));
     const auto batch =
         eval_.evaluate(runs, Progress::Stage::verify, r, o_.on_failure == OnFailure::stop);
@@ -688,7 +695,7 @@ private:
   detail::Tally tally_;
   detail::Evaluator eval_;
   json experiment_;
-  std::vector<std::int64_t> seeds_;
+  std::vector<std::int64_t> seeds_, verify_seeds_;
   std::vector<Observation> obs_;
   std::set<std::int64_t> run_ids_, failed_ids_;
 };
@@ -706,7 +713,7 @@ Summary Campaign::run(db::Store& store) const {
   spec.design = options_.design.name;
   spec.factors = options_.space.to_json();
   spec.fidelity = simulator_->fidelity();
-  for (int i = 0; i < options_.replicates; ++i)
+  for (int i = 0; i < std::max(options_.replicates, options_.verify_replicates.value_or(1)); ++i)
     spec.seeds.push_back(options_.seed + i);
   spec.config = config_;
   spec.simulator = options_.simulator_source;

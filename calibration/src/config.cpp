@@ -111,7 +111,8 @@ CampaignFile parse_campaign(const json& j, const std::string& file,
                             const SimulatorRegistry& registry) {
   const JsonNode root(j, file);
   root.allow_keys({"name", "simulator", "factors", "derived", "design", "surrogate", "optimizer",
-                   "targets", "tolerance", "refine", "seed", "replicates", "on_failure", "data"});
+                   "targets", "tolerance", "refine", "seed", "replicates", "verify_replicates",
+                   "on_failure", "data"});
   CampaignFile out;
   out.file = file;
   Options& o = out.options;
@@ -177,6 +178,8 @@ CampaignFile parse_campaign(const json& j, const std::string& file,
   if (root.has("refine")) o.refine = read_refine(root.child("refine"));
   o.seed = root.integer("seed", 0, kMaxSeed, 1);
   o.replicates = static_cast<int>(root.integer("replicates", 1, 100, 1));
+  if (root.has("verify_replicates"))
+    o.verify_replicates = static_cast<int>(root.integer("verify_replicates", 1, 100, 1));
   const std::string on_failure =
       root.choice("on_failure", {"continue", "stop", "replace"}, "continue");
   o.on_failure = on_failure == "stop"      ? OnFailure::stop

@@ -112,18 +112,21 @@ nlohmann::json ft4_campaign_document(const MaterialFile& material, const Ft4Meas
   // Only a shorter stroke is written: the instrument's 70 mm is the simulator's default, and a
   // campaign document without the key keeps the identity of the campaigns stored before it.
   if (s.stroke_mm != 70.0) simulator["stroke_mm"] = s.stroke_mm;
-  return {{"simulator", simulator},
-          {"factors", factors},
-          {"design", s.design},
-          {"surrogate", s.surrogate},
-          {"optimizer", s.optimizer},
-          {"targets", targets},
-          {"tolerance", s.tolerance_percent},
-          {"refine", s.refine},
-          {"seed", s.seed},
-          {"replicates", s.replicates},
-          {"on_failure", "continue"},
-          {"data", ft4_targets_dataset(material, data, targets)}};
+  nlohmann::json doc = {{"simulator", simulator},
+                        {"factors", factors},
+                        {"design", s.design},
+                        {"surrogate", s.surrogate},
+                        {"optimizer", s.optimizer},
+                        {"targets", targets},
+                        {"tolerance", s.tolerance_percent},
+                        {"refine", s.refine},
+                        {"seed", s.seed},
+                        {"replicates", s.replicates},
+                        {"on_failure", "continue"},
+                        {"data", ft4_targets_dataset(material, data, targets)}};
+  // Only when set, so that the campaigns stored before the option keep their identity.
+  if (s.verify_replicates > 0) doc["verify_replicates"] = s.verify_replicates;
+  return doc;
 }
 
 nlohmann::json ft4_targets_dataset(const MaterialFile& material, const Ft4Measurements& data,

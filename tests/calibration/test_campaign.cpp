@@ -519,6 +519,41 @@ TEST_CASE("Replicates run every point once per seed and verify on their mean",
   CHECK(model.diagnostics.contains("lack_of_fit"));
 }
 
+TEST_CASE("Verification replicates verify on more seeds than the design runs",
+          "[calibration][campaign]") {
+  TempDir dir;
+  const std::string path = dir.file("s.sqlite");
+  json cfg = two_factor_campaign();
+  cfg["seed"] = 10;
+  cfg["simulator"]["responses"]["y1"]["noise_sd"] = 0.001;
+  cfg["refine"] = 0;
+  cfg["tolerance"] = 5;
+  // Without the key the campaign is the one stored before the option: the same identity.
+  const CampaignFile before = parse(cfg);
+  const std::string plain = make_campaign(before).config_hash();
+  cfg["verify_replicates"] = 4;
+  const CampaignFile f = parse(cfg);
+  CHECK(make_campaign(f).config_hash() != plain);
+  const Summary s = run_in(path, cfg);
+  REQUIRE(s.rounds.size() == 1);
+  // The design ran once per point; the optimum was simulated at seeds 10 .. 13.
+  CHECK(s.rounds[0].fitted == 4);
+  REQUIRE(s.rounds[0].verification_runs.size() == 4);
+  const db::Store store(path, db::OpenMode::read_only);
+  double sum = 0.0;
+  std::set<std::int64_t> seeds;
+  for (db::RunId id : s.rounds[0].verification_runs) {
+    const auto r = store.run(id);
+    seeds.insert(r->seed);
+    for (const auto& resp : r->responses)
+      if (resp.name == "y1") sum += resp.value;
+  }
+  CHECK(seeds == std::set<std::int64_t>{10, 11, 12, 13});
+  CHECK(s.rounds[0].verified.at("y1") == Approx(sum / 4.0).epsilon(1e-14));
+  cfg["verify_replicates"] = 0;
+  CHECK_THROWS_WITH(parse(cfg), Catch::Contains("/verify_replicates"));
+}
+
 TEST_CASE("A campaign name that the store holds for another configuration is refused unwritten",
           "[calibration][campaign]") {
   TempDir dir;

@@ -144,6 +144,13 @@ struct Options {
   /// Simulations per point, with seeds seed, seed + 1, ...; the fit uses each as an observation
   /// (pure error for the lack-of-fit test), the verification their mean.
   int replicates = 1;
+  /// Simulations per verification point, at seeds seed .. seed + n - 1; nullopt: `replicates`.
+  /// Where the seed-to-seed scatter of a response is comparable to the tolerance (the micro
+  /// preset's E_T scatters by about 5 % against the default 3 %, docs/calibrate.md), a verified
+  /// mean of one seed cannot tell a calibrated set from a lucky one; n seeds narrow it by
+  /// sqrt(n) at the cost of the verification runs alone. Every verification run joins the next
+  /// round's fit like any other observation.
+  std::optional<int> verify_replicates;
   OnFailure on_failure = OnFailure::continue_campaign;
 
   /// The JSON the simulator was built from (a campaign file's "simulator" object; null for a

@@ -70,6 +70,10 @@ struct CalibrateSettings {
   /// every one and the verification uses the mean of the optimum's, which is what a preset whose
   /// seed-to-seed scatter exceeds the tolerance needs (micro: CV 5 %, docs/calibrate.md).
   int replicates = 1;
+  /// FT4 tests per verification point (0: `replicates`): the verified E_T is their mean, so a
+  /// preset whose seed scatter is comparable to the tolerance can verify without replicating the
+  /// whole design (the campaign's `verify_replicates`).
+  int verify_replicates = 0;
 };
 
 /// The campaign document (the format of `demcal campaigns run --config`, docs/calibration.md):
