@@ -488,32 +488,49 @@ TEST_CASE("Progress comes on the calling thread and counts every run", "[calibra
   CHECK(s.runs > 12);
 }
 
-TEST_CASE("Replicates run every point once per seed and verify on their mean",
-          "[calibration][campaign]") {
-  TempDir dir;
-  const std::string path = dir.file("s.sqlite");
+namespace {
+
+/// A noisy two-factor campaign at seed 10 without refinement, for the replicate tests.
+json replicated_campaign() {
   json cfg = two_factor_campaign();
-  cfg["replicates"] = 3;
   cfg["seed"] = 10;
   cfg["simulator"]["responses"]["y1"]["noise_sd"] = 0.001;
   cfg["refine"] = 0;
   cfg["tolerance"] = 5;
+  return cfg;
+}
+
+/// The seeds of a round's verification runs and the mean of their y1.
+std::pair<std::set<std::int64_t>, double> verification_seeds(const db::Store& store,
+                                                             const Round& round) {
+  double sum = 0.0;
+  std::set<std::int64_t> seeds;
+  for (db::RunId id : round.verification_runs) {
+    const auto r = store.run(id);
+    seeds.insert(r->seed);
+    for (const auto& resp : r->responses)
+      if (resp.name == "y1") sum += resp.value;
+  }
+  return {seeds, sum / static_cast<double>(round.verification_runs.size())};
+}
+
+} // namespace
+
+TEST_CASE("Replicates run every point once per seed and verify on their mean",
+          "[calibration][campaign]") {
+  TempDir dir;
+  const std::string path = dir.file("s.sqlite");
+  json cfg = replicated_campaign();
+  cfg["replicates"] = 3;
   const Summary s = run_in(path, cfg);
   REQUIRE(s.rounds.size() == 1);
   CHECK(s.rounds[0].fitted == 4 * 3);
   CHECK(s.rounds[0].verification_runs.size() == 3);
   const db::Store store(path, db::OpenMode::read_only);
   CHECK(store.campaigns().at(0).seeds == std::vector<std::int64_t>{10, 11, 12});
-  double sum = 0.0;
-  std::set<std::int64_t> seeds;
-  for (db::RunId id : s.rounds[0].verification_runs) {
-    const auto r = store.run(id);
-    seeds.insert(r->seed);
-    for (const auto& resp : r->responses)
-      if (resp.name == "y1") sum += resp.value;
-  }
+  const auto [seeds, mean] = verification_seeds(store, s.rounds[0]);
   CHECK(seeds == std::set<std::int64_t>{10, 11, 12});
-  CHECK(s.rounds[0].verified.at("y1") == Approx(sum / 3.0).epsilon(1e-14));
+  CHECK(s.rounds[0].verified.at("y1") == Approx(mean).epsilon(1e-14));
   // Noise makes the replicates differ: pure error exists.
   const auto model = store.surrogates(s.campaign).at(0);
   CHECK(model.diagnostics.contains("lack_of_fit"));
@@ -523,11 +540,7 @@ TEST_CASE("Verification replicates verify on more seeds than the design runs",
           "[calibration][campaign]") {
   TempDir dir;
   const std::string path = dir.file("s.sqlite");
-  json cfg = two_factor_campaign();
-  cfg["seed"] = 10;
-  cfg["simulator"]["responses"]["y1"]["noise_sd"] = 0.001;
-  cfg["refine"] = 0;
-  cfg["tolerance"] = 5;
+  json cfg = replicated_campaign();
   // Without the key the campaign is the one stored before the option: the same identity.
   const CampaignFile before = parse(cfg);
   const std::string plain = make_campaign(before).config_hash();
@@ -540,16 +553,10 @@ TEST_CASE("Verification replicates verify on more seeds than the design runs",
   CHECK(s.rounds[0].fitted == 4);
   REQUIRE(s.rounds[0].verification_runs.size() == 4);
   const db::Store store(path, db::OpenMode::read_only);
-  double sum = 0.0;
-  std::set<std::int64_t> seeds;
-  for (db::RunId id : s.rounds[0].verification_runs) {
-    const auto r = store.run(id);
-    seeds.insert(r->seed);
-    for (const auto& resp : r->responses)
-      if (resp.name == "y1") sum += resp.value;
-  }
+  CHECK(store.campaigns().at(0).seeds == std::vector<std::int64_t>{10, 11, 12, 13});
+  const auto [seeds, mean] = verification_seeds(store, s.rounds[0]);
   CHECK(seeds == std::set<std::int64_t>{10, 11, 12, 13});
-  CHECK(s.rounds[0].verified.at("y1") == Approx(sum / 4.0).epsilon(1e-14));
+  CHECK(s.rounds[0].verified.at("y1") == Approx(mean).epsilon(1e-14));
   cfg["verify_replicates"] = 0;
   CHECK_THROWS_WITH(parse(cfg), Catch::Contains("/verify_replicates"));
 }
