@@ -39,6 +39,7 @@ if(TARGET demcal)
   target_compile_definitions(test_experiments_synth PRIVATE DEMCAL_EXE="$<TARGET_FILE:demcal>")
   add_dependencies(test_experiments_synth demcal)
 endif()
+demcal_add_test(test_experiments_twins LABEL unit SOURCES test_twins.cpp LIBS demcal_experiments)
 # The simulator kinds of experiments/ (docs/calibration.md, "The mixer simulator"; effects in the
 # ft4 and mixer simulators): one executable, its reading and validation cases labelled unit and
 # its micro runs integration (one discovery per Catch tag).

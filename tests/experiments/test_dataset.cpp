@@ -12,6 +12,7 @@
 #include "demcal/experiments/ft4_calibration.hpp"
 #include "demcal/experiments/materials.hpp"
 #include "demcal/util/error.hpp"
+#include "demcal/util/format.hpp"
 #include "temp_dir.hpp"
 
 using namespace demcal;
@@ -21,7 +22,7 @@ using nlohmann::json;
 namespace {
 
 const std::string kSource = DEMCAL_SOURCE_DIR;
-const char* kExample = "example target, not a measurement";
+const char* kTwin = "synthetic twin, not a measurement";
 
 /// A minimal valid versioned material data file, edited per case.
 json material_doc() {
@@ -91,22 +92,21 @@ TEST_CASE("The six bundled materials follow schema 1 with sourced colours and ta
     REQUIRE(m.data.has_measurements);
     REQUIRE(!m.data.measurements.ft4_bfe.empty());
     REQUIRE(m.data.measurements.bulk_density_kg_m3.has_value());
-    CHECK(m.data.measurements.bulk_density_kg_m3->source.find(kExample) == 0);
+    CHECK(m.data.measurements.bulk_density_kg_m3->source.find(kTwin) == 0);
     for (const Ft4BfeResult& r : m.data.measurements.ft4_bfe)
-      CHECK(r.source.find(kExample) == 0);
+      CHECK(r.source.find(kTwin) == 0);
+    // calibrate's target: the mean of the 8 repeats at 100 mm/s (the synthetic twins',
+    // docs/truth.md).
     const Ft4Measurements t = ft4_targets(m.data);
-    CHECK(t.repeats == 1);
+    CHECK(t.repeats == 8);
+    double sum = 0.0;
+    for (const Ft4BfeResult& r : m.data.measurements.ft4_bfe)
+      if (r.tip_speed_mm_s == 100.0) sum += r.E_T_mJ;
+    CHECK(t.E_T_mJ == Approx(sum / 8.0).epsilon(1e-12));
     CHECK(t.has_bulk_density);
+    CHECK(t.bulk_density == m.data.measurements.bulk_density_kg_m3->value);
   }
-  const Ft4Measurements p32 = ft4_targets(load_material("P_32").data);
-  CHECK(p32.E_T_mJ == 2223.2);
-  CHECK(p32.bulk_density == 1005.88);
-  CHECK(p32.E_T_source.find("demcal simulate ft4 --material P_32 --fidelity quick --seed 1") !=
-        std::string::npos);
-  // The seed's stated relations hold among the example targets (NOTES.md section 1).
-  auto et = [](const char* n) { return ft4_targets(load_material(n).data).E_T_mJ; };
-  CHECK(et("P_32") / et("P_5") == Approx(4.0).epsilon(0.1));
-  CHECK(et("P_14") > et("P_19"));
+  // The relations among the bundled numbers are the twins' test (test_twins.cpp).
 }
 
 TEST_CASE("The unversioned micro target still loads", "[unit][dataset]") {
@@ -218,10 +218,11 @@ TEST_CASE("The bundled data directory loads as one dataset", "[unit][dataset]") 
   CHECK(wet.powders[0].material == "P_32");
   CHECK(wet.powders[0].mass_g == 600.0);
   CHECK(wet.sampling_points.size() == 8);
-  CHECK(wet.stops.front().source.find("example readings, not measurements") == 0);
-  // The first stop is the segregated fill: the pure powders' colours at the two ends.
+  CHECK(wet.stops.front().source.find(kTwin) == 0);
+  // The first stop is the segregated fill: the pure powders' colours at the two ends, within
+  // the twin's colorimeter noise (0.3 per channel) and scoop scatter (docs/truth.md).
   const CielabColour pink = *d.material("P_32").colour;
-  CHECK(wet.stops.front().readings.front().a == Approx(pink.a));
+  CHECK(wet.stops.front().readings.front().a == Approx(pink.a).margin(2.0));
   CHECK(find_mixing_experiment("dry_P_5_W_6").powders[1].material == "W_6");
   CHECK_THROWS_WITH(find_mixing_experiment("nowhere"), Catch::Contains("bundled: dry_P_5_W_6"));
 }
@@ -298,14 +299,23 @@ TEST_CASE("Provenance names the source of every number", "[unit][dataset]") {
   };
   CHECK(has("moisture_content_wet_basis_percent = 32: Pantaleev"));
   CHECK(has("colour L* = 60, a* = 30, b* = -3: demcal estimate"));
-  CHECK(has("FT4 BFE at 100 mm/s, repeat 1: E_T = 2223.2 mJ: example target"));
-  CHECK(has("split-bed bulk density = 1005.88 kg/m^3: example target"));
+  // Every number with its source: the bundled twins' first test and bulk density.
+  const Ft4BfeResult& first = m.data.measurements.ft4_bfe.front();
+  const std::string first_line =
+      "FT4 BFE test 1 at 100 mm/s, repeat 1: E_T = " + fmt_g(first.E_T_mJ, 10) +
+      " mJ, CV of the repeats ";
+  CHECK(has(first_line));
+  CHECK(has("E_c(z) at " + std::to_string(first.Ec_curve.size()) + " depths: " + first.source));
+  CHECK(has("split-bed bulk density = " + fmt_g(m.data.measurements.bulk_density_kg_m3->value, 10) +
+            " kg/m^3: " + kTwin));
   const std::vector<std::string> cal = provenance(m, ft4_targets(m.data));
   REQUIRE(cal.size() >= 4);
   CHECK(cal[0].find("schema version 1") != std::string::npos);
-  CHECK(cal[2].find("repeat 1: E_T = 2223.2 mJ: example target, not a measurement") !=
+  CHECK(cal[2].find("repeat 1 (test 1): E_T = " + fmt_g(first.E_T_mJ, 10) + " mJ") !=
         std::string::npos);
-  const std::vector<std::string> mix = provenance_lines(find_mixing_experiment("wet_P_32_B_30"));
-  CHECK(mix.size() == 2 + 4 + 7);
+  CHECK(cal[2].find(kTwin) != std::string::npos);
+  const MixingExperiment wet = find_mixing_experiment("wet_P_32_B_30");
+  const std::vector<std::string> mix = provenance_lines(wet);
+  CHECK(mix.size() == 2 + 4 + wet.stops.size());
   CHECK(mix[3].find("shaft speed = 40 rpm: example value, not a measurement") == 0);
 }

@@ -264,7 +264,8 @@ TEST_CASE("Export then import reproduces every bundled mixing file", "[unit][imp
 TEST_CASE("Colorimeter CSV malformed rows are reported with their line numbers", "[unit][import]") {
   const MixingExperiment x = find_mixing_experiment("wet_P_32_B_30");
   const std::vector<std::string> good = split_lines(export_mixing_csv(x));
-  REQUIRE(good.size() == 1 + 7 * 8);
+  REQUIRE(x.stops.size() >= 2);
+  REQUIRE(good.size() == 1 + x.stops.size() * x.sampling_points.size());
   auto error = [&](std::vector<std::string> lines, const CsvImportOptions& o = {}) {
     try {
       import_mixing_csv(parse_csv(join_lines(lines), "c.csv"), x, o);
@@ -312,7 +313,8 @@ TEST_CASE("Colorimeter CSV malformed rows are reported with their line numbers",
   // A stop that comes back after others.
   std::vector<std::string> again = good;
   again.push_back(good[1]);
-  CHECK_THAT(error(again), Contains("line 58: duplicated stop: the stop at 0 s began on line 2"));
+  CHECK_THAT(error(again), Contains("line " + std::to_string(good.size() + 1) +
+                                    ": duplicated stop: the stop at 0 s began on line 2"));
   std::vector<std::string> reversed = good;
   std::rotate(reversed.begin() + 1, reversed.begin() + 9, reversed.begin() + 17);
   CHECK_THAT(error(reversed),

@@ -15,6 +15,7 @@
 #include "demcal/experiments/dataset.hpp"
 #include "demcal/experiments/ft4_calibration.hpp"
 #include "demcal/experiments/materials.hpp"
+#include "demcal/util/format.hpp"
 #include "demcal/util/json_input.hpp"
 #include "demcal_process.hpp"
 
@@ -65,17 +66,20 @@ TEST_CASE("An imported FT4 CSV is read by calibrate exactly like the bundled fil
   const auto imp = run_demcal({"import", "ft4", "--csv", csv, "--material", "P_32", "--out", out});
   INFO(imp.out << imp.err);
   REQUIRE(imp.rc == 0);
-  CHECK(imp.out.find("imported 1 FT4 test(s) of P_32 from 1 row(s)") == 0);
-  CHECK(imp.out.find("E_T = 2223.2 mJ: example target, not a measurement") != std::string::npos);
-
   const MaterialFile m = load_material("P_32");
+  const std::size_t tests = m.data.measurements.ft4_bfe.size();
+  CHECK(imp.out.find("imported " + std::to_string(tests) + " FT4 test(s) of P_32 from ") == 0);
+  CHECK(imp.out.find("E_T = " + fmt_g(m.data.measurements.ft4_bfe.front().E_T_mJ, 10) + " mJ") !=
+        std::string::npos);
+  CHECK(imp.out.find("synthetic twin, not a measurement") != std::string::npos);
+
   CHECK(JsonNode::load_file(out) == m.json);
   const Ft4Measurements bundled = calibration_targets(m, std::nullopt);
   const Ft4Measurements imported = calibration_targets(m, out);
   check_same_targets(bundled, imported);
   CHECK(imported.file == out);
-  CHECK(imported.E_T_mJ == 2223.2);
-  CHECK(imported.bulk_density == 1005.88);
+  CHECK(imported.E_T_mJ == ft4_targets(m.data).E_T_mJ);
+  CHECK(imported.bulk_density == m.data.measurements.bulk_density_kg_m3->value);
   // The campaign calibrate runs is made from these: the same document, so the same campaign hash,
   // but for its "data" object, the provenance stored outside the hash, which names each file.
   const CalibrateSettings s;
@@ -177,10 +181,13 @@ TEST_CASE("demcal export and import mixing round trip a bundled experiment",
       run_demcal({"import", "mixing", "--csv", csv, "--experiment", "wet_P_32_B_30", "--out", out});
   INFO(imp.out << imp.err);
   REQUIRE(imp.rc == 0);
-  CHECK(imp.out.find("imported 7 stop(s) of wet_P_32_B_30 from 56 row(s)") == 0);
-  CHECK(JsonNode::load_file(out) == find_mixing_experiment("wet_P_32_B_30").json);
+  const MixingExperiment wet = find_mixing_experiment("wet_P_32_B_30");
+  CHECK(imp.out.find(
+            "imported " + std::to_string(wet.stops.size()) + " stop(s) of wet_P_32_B_30 from " +
+            std::to_string(wet.stops.size() * wet.sampling_points.size()) + " row(s)") == 0);
+  CHECK(JsonNode::load_file(out) == wet.json);
   // The imported file is a dataset file of its own.
-  CHECK(load_dataset(out).mixing_experiment("wet_P_32_B_30").stops.size() == 7);
+  CHECK(load_dataset(out).mixing_experiment("wet_P_32_B_30").stops.size() == wet.stops.size());
   CHECK(run_demcal({"import", "mixing", "--csv", csv, "--experiment", "nowhere"}).rc == 2);
   CHECK(run_demcal({"import", "widgets", "--csv", csv}).rc == 2);
 }
