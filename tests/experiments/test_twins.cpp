@@ -4,14 +4,13 @@
 // experiments/truth/regenerate.sh writes; this suite reads them and simulates nothing.
 #include <catch2/catch.hpp>
 #include <cmath>
-#include <fstream>
 #include <map>
-#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "demcal/experiments/dataset.hpp"
 #include "demcal/experiments/materials.hpp"
+#include "demcal/util/json_input.hpp"
 
 using namespace demcal;
 using namespace demcal::experiments;
@@ -96,9 +95,7 @@ std::vector<std::vector<double>> concentrations(const MixingExperiment& x) {
 
 MixingExperiment baseline_prediction(const std::string& name) {
   const std::string file = kSource + "/experiments/truth/baseline/" + name + ".prediction.json";
-  std::ifstream in(file);
-  REQUIRE(in.good());
-  return parse_mixing_experiment(nlohmann::json::parse(in), file);
+  return parse_mixing_experiment(JsonNode::load_file(file), file);
 }
 
 } // namespace
