@@ -81,12 +81,19 @@ int cmd_synth(Args& args) {
                                        (o.threads == 1 ? "" : "s") + " in this process")
                    .c_str());
   std::fflush(stdout);
-  const experiments::SynthDataset d =
-      experiments::synthesize(truth, o, [](const experiments::SynthProgress& p) {
-        std::fprintf(stderr, "demcal synth: [%d/%d] %s (%s elapsed)\n", p.index + 1, p.count,
-                     p.what.c_str(), clock_text(p.wall_time).c_str());
-        std::fflush(stderr);
-      });
+  experiments::SynthDataset d;
+  try {
+    d = experiments::synthesize(truth, o, [](const experiments::SynthProgress& p) {
+      std::fprintf(stderr, "demcal synth: [%d/%d] %s (%s elapsed)\n", p.index + 1, p.count,
+                   p.what.c_str(), clock_text(p.wall_time).c_str());
+      std::fflush(stderr);
+    });
+  } catch (const experiments::SynthFailure& e) {
+    // A failed simulation is the run's outcome, not demcal's fault (docs/truth.md: exit 1).
+    std::fprintf(stderr, "demcal synth: error: %s; nothing written%s\n", e.what(),
+                 db ? (" (the run is stored as failed in " + *db + ")").c_str() : "");
+    return 1;
+  }
   experiments::write_synth_dataset(d, *out);
   if (update)
     for (const std::string& f : experiments::update_data_directory(d, *update))

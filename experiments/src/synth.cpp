@@ -425,7 +425,7 @@ SynthDataset synthesize(const Truth& truth, const SynthOptions& options,
   executor.reset();
   for (std::size_t i = 0; i < done.size(); ++i)
     if (done[i].status != calibration::SimulationResult::Status::done)
-      throw std::runtime_error("synth: " + sims[i].what + " failed: " + done[i].reason);
+      throw SynthFailure(sims[i].what + " failed: " + done[i].reason);
 
   // 3. The measurements, with the noise drawn in the order of the simulations.
   std::size_t next = 0;

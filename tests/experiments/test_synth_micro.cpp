@@ -128,6 +128,31 @@ TEST_CASE("synth refuses bad truth files with exit status 2 and writes nothing")
   refused(head + R"("powders": {"P_5": {"parameters": {"e": 1.5}}}})", "/powders/P_5/parameters/e");
 }
 
+TEST_CASE("A simulation of the truth that fails is exit status 1, writes nothing and is stored "
+          "as failed with its reason") {
+  // The micro preset is too sparse for the wet pair's 10 % fill: two seconds into the mixing a
+  // sampling point's scoop finds no particle at the surface, the mixer simulator's failure
+  // (docs/truth.md). A valid truth whose run fails is not a bad input (2) nor demcal's fault (3).
+  demcal::testing::TempDir dir;
+  const std::string truth = dir.file("truth.json"), out = dir.file("out.json");
+  write_text(truth, R"({"format": "demcal-truth", "schema_version": 1, "name": "sparse",
+    "fidelity": "micro", "seed": 1, "ft4": {"enabled": false},
+    "powders": {"P_32": {"parameters": {"mu_pp": 0.9, "surface_energy": 8.0, "f0": -0.0009}},
+                "B_30": {"parameters": {"mu_pp": 0.85, "surface_energy": 7.5, "f0": -0.00085}}},
+    "mixing": [{"experiment": "wet_P_32_B_30", "stops_s": [0, 2]}]})");
+  const std::string store = dir.file("s.sqlite");
+  const auto r = run_demcal({"synth", "--truth", truth, "--out", out, "--db", store});
+  INFO(r.out << r.err);
+  CHECK(r.rc == 1);
+  CHECK(r.err.find("error: mixer wet_P_32_B_30 failed: ") != std::string::npos);
+  CHECK(r.err.find("is empty at 2 s") != std::string::npos);
+  CHECK(r.err.find("internal error") == std::string::npos);
+  CHECK_FALSE(std::filesystem::exists(out));
+  const auto failed = run_demcal({"runs", "list", "--db", store, "--status", "failed"});
+  CHECK(failed.rc == 0);
+  CHECK(failed.out.find("is empty at 2 s") != std::string::npos);
+}
+
 namespace {
 /// The .json files of a folder of the source tree, in name order.
 std::vector<std::filesystem::path> json_files(const std::string& folder) {

@@ -15,6 +15,7 @@
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -105,10 +106,18 @@ struct SynthDataset {
 /// The simulation seed of the k-th simulation of a truth seed, in [2^40, 2^41).
 std::uint64_t synth_simulation_seed(std::uint64_t truth_seed, std::uint64_t k);
 
+/// A simulation of the truth failed: numerically (blow-up, NaN, lost particles) or with a scoop
+/// left empty at a stop (the mixer simulator's failure: a sparse preset has too few particles at
+/// the surface to sample). Nothing was written; with SynthOptions::db the run is stored as
+/// failed with its reason. Not an InputError: the truth was valid, its simulation was not.
+class SynthFailure : public std::runtime_error {
+public:
+  using std::runtime_error::runtime_error;
+};
+
 /// Runs every simulation (runs of the registered ft4 and mixer simulators with the truth's
-/// effects fixed) and applies the noise. A simulation that fails numerically is an
-/// std::runtime_error naming it (nothing is written); so is a scoop left empty at a stop (the
-/// mixer simulator's failure: a sparse preset has too few particles at the surface to sample).
+/// effects fixed) and applies the noise. SynthFailure naming the first simulation that failed,
+/// after every simulation has run (the others are stored and reused by a rerun).
 SynthDataset synthesize(const Truth& truth, const SynthOptions& options,
                         const std::function<void(const SynthProgress&)>& progress = {});
 
