@@ -8,6 +8,12 @@ namespace demcal::calibration {
 
 Simulator::~Simulator() = default;
 
+std::optional<SimulationResult> Simulator::remeasure(const Parameters&,
+                                                     const std::map<std::string, double>&,
+                                                     const std::map<std::string, Curve>&) const {
+  return std::nullopt;
+}
+
 SimulationResult SimulationResult::failure(std::string reason, double wall_time_s) {
   SimulationResult r;
   r.status = Status::failed;

@@ -555,13 +555,21 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     for (const calibration::BatchOutcome& b : evaluate(*sim, seeds, role))
       if (b.status == db::RunStatus::done) take_ft4(c, b, sink);
   };
+  // Each mixing experiment's prediction at seed 1 (the search's seed), as stored: part 2
+  // re-measures it for measurement-only effects instead of simulating the same motion again.
+  std::map<std::string, calibration::BatchOutcome> mixing_at_seed1;
   auto predict_mixing =
       [&](const calibration::SimulatorKind& kind, const experiments::MixingExperiment& x,
           const std::string& described, const std::map<std::string, Ft4Parameters>& sets,
           const std::vector<std::int64_t>& run_seeds, const std::string& role, Sink& sink) {
         const auto sim = mixer_simulator(kind, x, described, sets, model_mixer);
-        for (const calibration::BatchOutcome& b : evaluate(*sim, run_seeds, role))
-          if (b.status == db::RunStatus::done) take_mixing(x, b, sink);
+        const auto outcomes = evaluate(*sim, run_seeds, role);
+        for (std::size_t k = 0; k < outcomes.size(); ++k) {
+          const calibration::BatchOutcome& b = outcomes[k];
+          if (b.status != db::RunStatus::done) continue;
+          take_mixing(x, b, sink);
+          if (role == "prediction" && run_seeds[k] == 1) mixing_at_seed1[x.name] = b;
+        }
       };
   std::vector<std::int64_t> seeds;
   for (int k = 0; k < o.replicas; ++k)
@@ -727,6 +735,8 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       SearchCandidate c{name, {}};
       for (const experiments::EffectParameter& p : def.params)
         if (p.name.rfind("reference_", 0) != 0) c.parameters.push_back({p.name, p.lo, p.hi});
+      // Its points re-measure the stored mixing runs at seed 1 (the simulator below).
+      c.remeasured = def.measurement_only;
       if (o.refit_base)
         for (const std::string& factor : def.interacts_with)
           c.parameters.push_back({factor, -1.0, 1.0, true});
@@ -749,11 +759,16 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       baseline.push_back(predicted.at(x.id).front());
     // Every point's runs go into one batch of several simulators, so that `--jobs` runs (or the
     // worker ranks of an MPI job) compute the points of a design together.
+    // A point of measurement-only effects alone changes no particle's motion: its mixing runs
+    // are the seed-1 predictions re-measured (MixerSimulator::remeasure, the same result as a
+    // simulation), listed under those runs' ids; simulated only where a stored run cannot be.
     const PointSimulator simulate = [&](const std::vector<EffectPoint>& points) {
       std::vector<std::unique_ptr<Built>> sims;
       std::vector<calibration::BatchRun> batch;
       std::vector<std::size_t> point_of;                                              // per run
       std::vector<std::function<void(const calibration::BatchOutcome&, Sink&)>> take; // per run
+      std::vector<Sink> sinks(points.size());
+      std::vector<PointPrediction> out(points.size());
       auto add = [&](std::size_t point, std::unique_ptr<Built> sim, auto&& taker) {
         batch.push_back({{}, 1, "effect_search", &sim->described});
         sims.push_back(std::move(sim));
@@ -786,13 +801,32 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
                 [&take_ft4, &c](const calibration::BatchOutcome& b, Sink& sink) {
                   take_ft4(c, b, sink);
                 });
+        const bool measurement_only =
+            !base_moves && std::all_of(points[q].begin(), points[q].end(), [](const auto& e) {
+              return experiments::find_effect(e.first).measurement_only;
+            });
         if (on_mixer || base_moves)
           if (const calibration::SimulatorKind* kind = registry.find("mixer"))
             for (const experiments::MixingExperiment* x : m.mixing) {
               std::map<std::string, Ft4Parameters> sets;
               for (const experiments::MixingPowder& p : x->powders)
                 sets[p.material] = shifted(cal[p.material], shifts);
-              add(q, mixer_simulator(*kind, *x, described_files.at(x->name), sets, mixer_effects),
+              auto sim =
+                  mixer_simulator(*kind, *x, described_files.at(x->name), sets, mixer_effects);
+              if (const auto stored = mixing_at_seed1.find(x->name);
+                  measurement_only && stored != mixing_at_seed1.end())
+                if (const auto r =
+                        sim->sim->remeasure({}, stored->second.scalars, stored->second.curves)) {
+                  out[q].runs.push_back(stored->second.id.value);
+                  if (r->status == calibration::SimulationResult::Status::done) {
+                    calibration::BatchOutcome b = stored->second;
+                    b.scalars = r->scalars;
+                    b.curves = r->curves;
+                    take_mixing(*x, b, sinks[q]);
+                  }
+                  continue;
+                }
+              add(q, std::move(sim),
                   [&take_mixing, x](const calibration::BatchOutcome& b, Sink& sink) {
                     take_mixing(*x, b, sink);
                   });
@@ -801,9 +835,9 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       std::unique_ptr<calibration::Executor> executor;
       if (o.executors) executor = o.executors(nullptr);
       const std::vector<calibration::BatchOutcome> outcomes =
-          calibration::evaluate_batch(store, diag, batch, o.jobs, {}, executor.get());
-      std::vector<Sink> sinks(points.size());
-      std::vector<PointPrediction> out(points.size());
+          batch.empty()
+              ? std::vector<calibration::BatchOutcome>()
+              : calibration::evaluate_batch(store, diag, batch, o.jobs, {}, executor.get());
       for (std::size_t k = 0; k < outcomes.size(); ++k) {
         runs.push_back(outcomes[k].id);
         out[point_of[k]].runs.push_back(outcomes[k].id.value);
@@ -819,8 +853,10 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     };
     say("part 2: searching " + std::to_string(candidates.size()) + " candidate effects over " +
         std::to_string(folds.size()) + " folds");
+    EffectSearchOptions search_options;
+    search_options.screen = static_cast<std::size_t>(o.screen);
     search = search_effects(all, final_split.calibrate, final_split.holdout, folds, held_groups,
-                            gap, candidates, baseline, simulate);
+                            gap, candidates, baseline, simulate, search_options);
     say("part 2: " + search->verdict.verdict +
         (search->selection.selected.empty() ? std::string()
                                             : " by " + join(search->selection.selected)) +
@@ -887,7 +923,11 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       cal_before.push_back(to_json(g));
     for (const GroupGap& g : search->calibration_after)
       cal_after.push_back(to_json(g));
+    nlohmann::json screening = nlohmann::json::array();
+    for (const ScreenedEffect& e : search->screening)
+      screening.push_back(to_json(e));
     part2 = {{"selection", to_json(search->selection)},
+             {"screening", screening},
              {"remaining", search->verdict.remaining},
              {"groups_before", before},
              {"groups_after", after},
@@ -959,7 +999,19 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
        << fmt_g(100.0 * g.u_val, 3) << " % | " << fmt_g(g.z, 3) << " | " << fmt_g(g.p_holm, 3)
        << " | " << (g.significant ? "yes" : "no") << " |\n";
   if (search) {
-    md << "\n## Part 2: candidate effects\n\nVerdict after part 2: **" << verdict << "**";
+    md << "\n## Part 2: candidate effects\n\n";
+    if (!search->screening.empty()) {
+      md << "Screening (Eq. 9: each candidate's sensitivity signature, scored on the same test "
+            "groups); kept candidates get the full star design.\n\n"
+         << "| effect | screening score | score sd | signature scale | kept | runs |\n"
+         << "|---|---|---|---|---|---|\n";
+      for (const ScreenedEffect& e : search->screening)
+        md << "| " << e.effect << " | " << fmt_g(e.score.score, 3) << " | "
+           << fmt_g(e.score.score_sd, 3) << " | " << fmt_g(e.alpha, 3) << " | "
+           << (e.kept ? "yes" : "no") << " | " << e.runs.size() << " |\n";
+      md << "\n";
+    }
+    md << "Verdict after part 2: **" << verdict << "**";
     if (!search->selection.selected.empty()) md << " (" << join(search->selection.selected) << ")";
     md << ". Scores on the test groups of " << search->ranking.front().gap_before.size()
        << " folds (Eq. 5: chi-square removed minus 2 per parameter).\n\n"

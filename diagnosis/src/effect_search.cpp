@@ -153,6 +153,57 @@ std::vector<GroupGap> group_gaps(const std::vector<Observation>& obs,
   return out;
 }
 
+/// The observations with `delta` added to S (a non-finite change leaves S as it is).
+std::vector<Observation> with_delta(const std::vector<Observation>& obs,
+                                    const std::vector<double>& delta) {
+  std::vector<Observation> out = obs;
+  for (std::size_t i = 0; i < obs.size(); ++i)
+    if (std::isfinite(delta[i])) out[i].predicted += delta[i];
+  return out;
+}
+
+/// Eq. 9's fit: the coefficients v (v_j in [lo_j, hi_j]) minimising
+///   sum_{i in indices} ((S_i + sum_j v_j col_j,i - D_i) / u_i)^2
+/// by projected coordinate descent (each coordinate minimised exactly, then clamped), which
+/// converges to the minimum of this convex quadratic on the box; non-finite entries count as 0.
+std::vector<double> fit_columns(const std::vector<Observation>& obs,
+                                const std::vector<std::size_t>& indices,
+                                const std::vector<std::vector<double>>& columns,
+                                const std::vector<double>& lo, const std::vector<double>& hi) {
+  const std::size_t m = columns.size();
+  auto entry = [&](std::size_t j, std::size_t i) {
+    return std::isfinite(columns[j][i]) ? columns[j][i] : 0.0;
+  };
+  std::vector<double> v(m, 0.0);
+  std::vector<double> residual; // (D - S - C v) / u over indices
+  std::vector<double> w;
+  for (std::size_t i : indices) {
+    w.push_back(1.0 / weight_scale(obs[i]));
+    residual.push_back((obs[i].measured - obs[i].predicted) * w.back());
+  }
+  for (int sweep = 0; sweep < 200; ++sweep) {
+    double moved = 0.0;
+    for (std::size_t j = 0; j < m; ++j) {
+      double g = 0.0, h = 0.0;
+      for (std::size_t q = 0; q < indices.size(); ++q) {
+        const double c = entry(j, indices[q]) * w[q];
+        g += c * residual[q];
+        h += c * c;
+      }
+      if (!(h > 0.0)) continue;
+      const double next = std::clamp(v[j] + g / h, lo[j], hi[j]);
+      const double step = next - v[j];
+      if (step == 0.0) continue;
+      for (std::size_t q = 0; q < indices.size(); ++q)
+        residual[q] -= step * entry(j, indices[q]) * w[q];
+      v[j] = next;
+      moved = std::max(moved, std::abs(step));
+    }
+    if (moved < 1e-12) break;
+  }
+  return v;
+}
+
 double sample_sd(const std::vector<double>& v) {
   if (v.size() < 2) return 0.0;
   double m = 0.0;
@@ -276,20 +327,117 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
   DEMCAL_ASSERT(baseline.size() == obs.size(), "a baseline per observation");
 
   EffectSearch out;
-  // Every point asked for at once is simulated once and counted.
+  // Every distinct point is asked of the simulator once (the screening's points are points of
+  // the star designs) and counted; the points asked for at once go in one call.
+  std::map<EffectPoint, PointPrediction> known;
   auto simulate_all = [&](const std::vector<EffectPoint>& points) {
-    std::vector<PointPrediction> p = simulate(points);
-    DEMCAL_ASSERT(p.size() == points.size(), "a prediction per point");
-    for (const PointPrediction& x : p)
-      DEMCAL_ASSERT(x.predicted.size() == obs.size(), "a prediction per observation");
-    out.simulations += points.size();
-    return p;
+    std::vector<EffectPoint> ask;
+    for (const EffectPoint& q : points)
+      if (!known.count(q) && std::find(ask.begin(), ask.end(), q) == ask.end()) ask.push_back(q);
+    if (!ask.empty()) {
+      std::vector<PointPrediction> p = simulate(ask);
+      DEMCAL_ASSERT(p.size() == ask.size(), "a prediction per point");
+      for (std::size_t k = 0; k < ask.size(); ++k) {
+        DEMCAL_ASSERT(p[k].predicted.size() == obs.size(), "a prediction per observation");
+        known.emplace(ask[k], std::move(p[k]));
+      }
+      out.simulations += ask.size();
+    }
+    std::vector<PointPrediction> result;
+    for (const EffectPoint& q : points)
+      result.push_back(known.at(q));
+    return result;
   };
-  // The star designs of every candidate, simulated together; the surrogates of Eq. 7.
+  // The folds' test groups, before any effect.
+  std::vector<Group> test_groups;
+  for (const Fold& f : folds)
+    test_groups.push_back({f.test_group, f.test});
+  const std::vector<GroupGap> before = group_gaps(obs, test_groups, options.score.alpha);
+  std::vector<double> u_before;
+  std::vector<double> gaps_before;
+  for (const GroupGap& g : before) {
+    u_before.push_back(g.u_val);
+    gaps_before.push_back(g.gap);
+  }
+  const std::vector<std::size_t> all_data = merged(calibration, held_out);
+
+  // The screening of Eq. 9: which candidates get the full star design.
+  std::vector<SearchCandidate> active = candidates;
+  if (options.screen > 0 && candidates.size() > options.screen) {
+    std::vector<EffectPoint> points;
+    for (const SearchCandidate& c : candidates) {
+      const std::vector<double> centre(c.parameters.size(), 0.0);
+      points.push_back({{c.name, decode(c, centre)}});
+      for (std::size_t j = 0; j < c.parameters.size(); ++j)
+        if (c.parameters[j].base) {
+          std::vector<double> t = centre;
+          t[j] = 1.0;
+          points.push_back({{c.name, decode(c, t)}});
+        }
+    }
+    const std::vector<PointPrediction> signature = simulate_all(points);
+    std::size_t next = 0;
+    for (const SearchCandidate& c : candidates) {
+      ScreenedEffect s;
+      s.effect = c.name;
+      std::vector<std::vector<double>> columns;
+      std::vector<double> lo = {-2.0}, hi = {2.0};
+      const PointPrediction& centre = signature[next++];
+      s.runs = centre.runs;
+      std::vector<double> a(obs.size());
+      for (std::size_t i = 0; i < obs.size(); ++i)
+        a[i] = centre.predicted[i] - baseline[i];
+      columns.push_back(a);
+      for (const SearchParameter& p : c.parameters)
+        if (p.base) {
+          const PointPrediction& shifted = signature[next++];
+          s.runs.insert(s.runs.end(), shifted.runs.begin(), shifted.runs.end());
+          std::vector<double> b(obs.size());
+          for (std::size_t i = 0; i < obs.size(); ++i)
+            b[i] = shifted.predicted[i] - centre.predicted[i];
+          columns.push_back(std::move(b));
+          lo.push_back(-1.0);
+          hi.push_back(1.0);
+        }
+      auto delta_of = [&](const std::vector<double>& v) {
+        std::vector<double> d(obs.size(), 0.0);
+        for (std::size_t j = 0; j < columns.size(); ++j)
+          for (std::size_t i = 0; i < obs.size(); ++i)
+            if (std::isfinite(columns[j][i])) d[i] += v[j] * columns[j][i];
+        return d;
+      };
+      std::vector<double> gaps_after;
+      for (std::size_t f = 0; f < folds.size(); ++f) {
+        const std::vector<double> v =
+            fit_columns(obs, merged(calibration, folds[f].fit), columns, lo, hi);
+        gaps_after.push_back(group_gap(with_delta(obs, delta_of(v)), test_groups[f]).gap);
+      }
+      s.score = score_effect(gaps_before, gaps_after, u_before, c.own_parameters(), options.score);
+      s.alpha = fit_columns(obs, all_data, columns, lo, hi).front();
+      out.screening.push_back(std::move(s));
+    }
+    std::stable_sort(out.screening.begin(), out.screening.end(),
+                     [](const ScreenedEffect& x, const ScreenedEffect& y) {
+                       return x.score.score > y.score.score;
+                     });
+    std::size_t simulated = 0;
+    std::set<std::string> keep;
+    for (ScreenedEffect& s : out.screening) {
+      const auto c = std::find_if(candidates.begin(), candidates.end(),
+                                  [&](const SearchCandidate& x) { return x.name == s.effect; });
+      s.kept = c->remeasured || simulated++ < options.screen;
+      if (s.kept) keep.insert(s.effect);
+    }
+    active.clear();
+    for (const SearchCandidate& c : candidates)
+      if (keep.count(c.name)) active.push_back(c);
+  }
+
+  // The star designs of every candidate searched, simulated together; the surrogates of Eq. 7.
   std::vector<EffectPoint> design_points;
   std::vector<std::size_t> first_point; // per candidate
   std::vector<AxisPairs> pairs;         // per candidate
-  for (const SearchCandidate& c : candidates) {
+  for (const SearchCandidate& c : active) {
     first_point.push_back(design_points.size());
     pairs.push_back(interaction_pairs(c));
     for (const std::vector<double>& t : star_design(c.parameters.size(), pairs.back()))
@@ -299,8 +447,8 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
   const std::vector<PointPrediction> design = simulate_all(design_points);
   std::map<std::string, StarSurrogate> surrogates;
   std::map<std::string, std::vector<std::int64_t>> runs;
-  for (std::size_t e = 0; e < candidates.size(); ++e) {
-    const SearchCandidate& c = candidates[e];
+  for (std::size_t e = 0; e < active.size(); ++e) {
+    const SearchCandidate& c = active[e];
     std::vector<std::vector<double>> delta;
     for (std::size_t q = first_point[e]; q < first_point[e + 1]; ++q) {
       std::vector<double> d(obs.size());
@@ -317,11 +465,6 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
       terms.push_back({&surrogates.at(name), {}});
     return terms;
   };
-  // The folds' test groups, before and with a set of effects fitted on each fold.
-  std::vector<Group> test_groups;
-  for (const Fold& f : folds)
-    test_groups.push_back({f.test_group, f.test});
-  const std::vector<GroupGap> before = group_gaps(obs, test_groups, options.score.alpha);
   // Per set evaluated: each fold's fit and the test groups' gaps with it. The greedy selection's
   // first step asks again for the sets the ranking evaluated: they are fitted once.
   std::map<std::vector<std::string>, std::vector<std::vector<Term>>> fold_fits;
@@ -341,7 +484,6 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
     fold_gaps[set] = after;
     return after;
   };
-  const std::vector<std::size_t> all_data = merged(calibration, held_out);
   auto fit_all = [&](const std::vector<std::string>& set) {
     std::vector<Term> terms = terms_of(set);
     fit_terms(obs, all_data, terms, options.grid);
@@ -350,7 +492,7 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
   auto natural = [&](const std::vector<std::string>& set, const std::vector<Term>& terms) {
     std::map<std::string, std::map<std::string, double>> values;
     for (std::size_t e = 0; e < set.size(); ++e) {
-      const auto c = std::find_if(candidates.begin(), candidates.end(),
+      const auto c = std::find_if(active.begin(), active.end(),
                                   [&](const SearchCandidate& x) { return x.name == set[e]; });
       values[set[e]] = decode(*c, terms[e].t);
     }
@@ -358,13 +500,7 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
   };
 
   // The ranking: each candidate alone against the baseline, on the test groups.
-  std::vector<double> u_before;
-  std::vector<double> gaps_before;
-  for (const GroupGap& g : before) {
-    u_before.push_back(g.u_val);
-    gaps_before.push_back(g.gap);
-  }
-  for (const SearchCandidate& c : candidates) {
+  for (const SearchCandidate& c : active) {
     RankedEffect r;
     r.effect = c.name;
     r.gap_before = before;
@@ -404,7 +540,7 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
 
   // Several effects: greedy forward selection on the same folds.
   std::vector<Candidate> list;
-  for (const SearchCandidate& c : candidates)
+  for (const SearchCandidate& c : active)
     list.push_back({c.name, c.own_parameters()});
   out.selection = greedy_selection(list, evaluate, options.score);
   const std::vector<std::string>& selected = out.selection.selected;
@@ -461,6 +597,11 @@ nlohmann::json to_json(const RankedEffect& r) {
                       {"runs", r.runs}};
   j["confirmed"] = r.confirmed ? gaps(*r.confirmed) : nlohmann::json(nullptr);
   return j;
+}
+
+nlohmann::json to_json(const ScreenedEffect& s) {
+  return {{"effect", s.effect}, {"score", s.score.score}, {"score_sd", s.score.score_sd},
+          {"alpha", s.alpha},   {"kept", s.kept},         {"runs", s.runs}};
 }
 
 } // namespace demcal::diagnosis

@@ -218,16 +218,50 @@ ScoopSample take_scoop(const std::vector<MixParticle>& particles, double x, doub
   };
   for (const MixParticle& p : particles)
     if (inside(p)) top = std::max(top, p.x.z);
+  // Per particle, the first profile depth that holds it (0 .. bins - 1; bins: none).
+  std::vector<long> first(kScoopProfileBins + 1, 0), first_a(kScoopProfileBins + 1, 0);
+  auto held = [&](const MixParticle& p, int m) { return !(p.x.z < top - scoop_profile_depth(m)); };
   for (const MixParticle& p : particles) {
-    if (!inside(p) || p.x.z < top - scoop.depth) continue;
-    ++s.count;
-    if (p.powder == 0) ++s.count_a;
+    if (!inside(p)) continue;
+    if (!(p.x.z < top - scoop.depth)) {
+      ++s.count;
+      if (p.powder == 0) ++s.count_a;
+    }
+    const double below = (top - p.x.z) / (kScoopProfileBinMm * 1e-3);
+    int m = std::clamp(static_cast<int>(std::ceil(below)), 1, kScoopProfileBins + 1);
+    while (m > 1 && held(p, m - 1))
+      --m;
+    while (m <= kScoopProfileBins && !held(p, m))
+      ++m;
+    ++first[m - 1];
+    if (p.powder == 0) ++first_a[m - 1];
   }
-  if (s.count == 0) return s;
+  s.profile_count.resize(kScoopProfileBins);
+  s.profile_count_a.resize(kScoopProfileBins);
+  long n = 0, n_a = 0;
+  for (int m = 0; m < kScoopProfileBins; ++m) {
+    n += first[m];
+    n_a += first_a[m];
+    s.profile_count[m] = n;
+    s.profile_count_a[m] = n_a;
+  }
+  measure_scoop(s, colours);
+  return s;
+}
+
+double scoop_profile_depth(int m) {
+  return (kScoopProfileBinMm * m) * 1e-3;
+}
+
+void measure_scoop(ScoopSample& s, const ColourModel& colours) {
+  if (s.count == 0) {
+    s.concentration = s.chroma = kNaN;
+    s.colour = {kNaN, kNaN, kNaN};
+    return;
+  }
   s.concentration = static_cast<double>(s.count_a) / static_cast<double>(s.count);
   s.colour = mixed_colour(colours, s.concentration);
   s.chroma = chroma(s.colour);
-  return s;
 }
 
 double chroma_rsd(const std::vector<ScoopSample>& samples) {

@@ -333,6 +333,14 @@ calibration::SimulationResult MixerSimulator::run(const calibration::Parameters&
             wall);
       out.scalars[point_response("chroma", at, k + 1)] = sc.chroma;
       out.scalars[point_response("concentration", at, k + 1)] = sc.concentration;
+      calibration::Curve count, count_a;
+      for (int b = 0; b < kScoopProfileBins; ++b) {
+        const double depth_mm = kScoopProfileBinMm * (b + 1);
+        count.emplace_back(depth_mm, static_cast<double>(sc.profile_count[b]));
+        count_a.emplace_back(depth_mm, static_cast<double>(sc.profile_count_a[b]));
+      }
+      out.curves[point_response("scoop_count", at, k + 1)] = std::move(count);
+      out.curves[point_response("scoop_count_a", at, k + 1)] = std::move(count_a);
     }
     out.scalars["rsd_chroma" + at] = s->rsd_chroma;
     out.scalars["rsd_whole" + at] = s->whole.rsd;
@@ -346,6 +354,58 @@ calibration::SimulationResult MixerSimulator::run(const calibration::Parameters&
                  "it at this fidelity)",
           wall);
   out.curves["rsd_chroma"] = std::move(rsd);
+  return out;
+}
+
+std::optional<calibration::SimulationResult>
+MixerSimulator::remeasure(const calibration::Parameters& parameters,
+                          const std::map<std::string, double>& scalars,
+                          const std::map<std::string, calibration::Curve>& curves) const {
+  // The measurement as run_mixer would apply it: the run's options with its effects in.
+  MixingRun m = run_for(parameters, 1);
+  apply_effects(m.options.effects, m.options, m.a.parameters, m.b.parameters);
+  // The profile's depth equal to the scoop's, bit for bit, or none.
+  int depth = 0;
+  for (int b = 1; b <= kScoopProfileBins; ++b)
+    if (scoop_profile_depth(b) == m.options.scoop.depth) depth = b;
+  if (depth == 0) return std::nullopt;
+  const ColourModel colours{m.a.colour, m.b.colour, m.options.colour_mixing,
+                            m.options.colour_exponent};
+  calibration::SimulationResult out;
+  out.scalars = scalars;
+  out.curves = curves;
+  calibration::Curve rsd;
+  for (double t : stops_) {
+    const std::string at = at_stop(t);
+    std::vector<ScoopSample> samples;
+    for (std::size_t k = 0; k < points_; ++k) {
+      const auto n = curves.find(point_response("scoop_count", at, k + 1));
+      const auto n_a = curves.find(point_response("scoop_count_a", at, k + 1));
+      if (n == curves.end() || n_a == curves.end() ||
+          n->second.size() != static_cast<std::size_t>(kScoopProfileBins) ||
+          n_a->second.size() != n->second.size())
+        return std::nullopt;
+      ScoopSample sc;
+      sc.count = std::lround(n->second[depth - 1].second);
+      sc.count_a = std::lround(n_a->second[depth - 1].second);
+      measure_scoop(sc, colours);
+      if (sc.count == 0)
+        return calibration::SimulationResult::failure(
+            "the scoop at sampling point " + std::to_string(k + 1) + " is empty at " +
+            stop_label(t) + " s at a depth of " + fmt_g(m.options.scoop.depth * 1e3, 6) +
+            " mm: no chroma or concentration to report");
+      out.scalars[point_response("chroma", at, k + 1)] = sc.chroma;
+      out.scalars[point_response("concentration", at, k + 1)] = sc.concentration;
+      samples.push_back(sc);
+    }
+    const double r = chroma_rsd(samples);
+    out.scalars["rsd_chroma" + at] = r;
+    rsd.emplace_back(t, r);
+  }
+  out.curves["rsd_chroma"] = std::move(rsd);
+  for (const auto& [name, v] : out.scalars)
+    if (!std::isfinite(v))
+      return calibration::SimulationResult::failure(name + " is not finite after re-measuring");
   return out;
 }
 

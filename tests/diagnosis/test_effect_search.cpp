@@ -163,8 +163,10 @@ TEST_CASE("the right effect ranks first with its truth's parameter and explains 
   const EffectSearch r = search_effects(c.obs, c.calibration, c.held_out, c.folds, c.groups,
                                         c.part1, candidates(), baseline(c), batch(c, calls));
   // Star designs (3 + 3 + 5 points), three confirmations, and no joint simulation: one effect.
-  CHECK(r.simulations == 14);
-  CHECK(calls == 14);
+  // The inert effect's fit stays at its centre (a flat objective keeps the start), a point its
+  // star has simulated already: 13 distinct points.
+  CHECK(r.simulations == 13);
+  CHECK(calls == 13);
   REQUIRE(r.ranking.size() == 3);
   CHECK(r.ranking[0].effect == "rate");
   // The surrogate of an effect linear in beta is exact, so the fit finds the truth's beta to the
@@ -229,6 +231,76 @@ TEST_CASE("an effect the calibration compensated for is found once its base fact
   REQUIRE(r.ranking[0].confirmed.has_value());
   for (const GroupGap& g : *r.ranking[0].confirmed)
     CHECK(std::abs(g.z) < 3.0);
+}
+
+TEST_CASE("the screening keeps the right effect and the free ones, and spends fewer points",
+          "[search]") {
+  const Case c = rate_case();
+  std::vector<SearchCandidate> list = candidates();
+  list.push_back({"inert_measure", {{"a", 0.0, 1.0}}, /*remeasured=*/true});
+  int calls = 0;
+  EffectSearchOptions o;
+  o.screen = 1;
+  const EffectSearch r = search_effects(c.obs, c.calibration, c.held_out, c.folds, c.groups,
+                                        c.part1, list, baseline(c), batch(c, calls), o);
+  // Eq. 9 on the centre points: "rate" is linear in beta, so its signature fits the truth.
+  REQUIRE(r.screening.size() == 4);
+  CHECK(r.screening[0].effect == "rate");
+  CHECK(r.screening[0].score.score > 100.0);
+  CHECK(r.screening[0].alpha == Approx(0.6).margin(0.04)); // beta 0.3 = 0.6 x the centre's 0.5
+  for (const ScreenedEffect& e : r.screening) {
+    CHECK(e.kept == (e.effect == "rate" || e.effect == "inert_measure"));
+    CHECK(e.runs.size() == 1);
+  }
+  // Four centres, the two kept stars' other 2 points each (their centres reused), and one
+  // confirmation (inert_measure's fit is its centre): 9 points where the full search of four
+  // candidates asks 16.
+  CHECK(r.simulations == 9);
+  CHECK(calls == 9);
+  REQUIRE(r.ranking.size() == 2);
+  CHECK(r.ranking[0].effect == "rate");
+  CHECK(r.ranking[0].params.at("beta") == Approx(0.3).margin(0.02));
+  REQUIRE(r.selection.selected == std::vector<std::string>{"rate"});
+  CHECK(r.verdict.verdict == "explained");
+  const nlohmann::json j = to_json(r.screening[0]);
+  for (const char* key : {"effect", "score", "score_sd", "alpha", "kept", "runs"})
+    CHECK(j.contains(key));
+
+  int full_calls = 0;
+  EffectSearchOptions none;
+  none.screen = 0;
+  const EffectSearch all = search_effects(c.obs, c.calibration, c.held_out, c.folds, c.groups,
+                                          c.part1, list, baseline(c), batch(c, full_calls), none);
+  CHECK(all.screening.empty());
+  CHECK(all.simulations == 16);
+  REQUIRE(all.ranking.size() == 4);
+  CHECK(all.ranking[0].effect == "rate");
+  CHECK(all.ranking[0].params == r.ranking[0].params);
+  CHECK(all.ranking[0].score.score == r.ranking[0].score.score);
+}
+
+TEST_CASE("the screening refits the base factors with the signature", "[search]") {
+  // As in the compensated case above: without its base factor the effect cannot fit the
+  // held-out speeds and keep the calibration data; the screen's base column lets it.
+  const double x0 = std::log(100.0 / 40.0);
+  const Case c = rate_case(x0);
+  int calls = 0;
+  const std::vector<SearchCandidate> list = {
+      {"offset", {{"shift", -0.5, 0.5}}},
+      {"rate_x0", {{"beta", 0.0, 1.0}}},
+      {"rate_x0_refit", {{"beta", 0.0, 1.0}, {"m", -1.0, 1.0, true}}}};
+  EffectSearchOptions o;
+  o.screen = 1;
+  const EffectSearch r = search_effects(c.obs, c.calibration, c.held_out, c.folds, c.groups,
+                                        c.part1, list, baseline(c), batch(c, calls, x0), o);
+  REQUIRE(r.screening.size() == 3);
+  CHECK(r.screening[0].effect == "rate_x0_refit");
+  CHECK(r.screening[0].runs.size() == 2); // the centre and the base axis's +1
+  CHECK(r.screening[0].score.score > r.screening[1].score.score + 50.0);
+  REQUIRE(r.ranking.size() == 1);
+  CHECK(r.ranking[0].effect == "rate_x0_refit");
+  CHECK(r.ranking[0].params.at("beta") == Approx(0.3).margin(0.02));
+  CHECK(r.verdict.verdict == "explained");
 }
 
 TEST_CASE("the surrogate's corner term is exact for a bilinear change", "[search]") {

@@ -239,4 +239,25 @@ TEST_CASE("A micro mixer run through the simulator returns every response, deter
   REQUIRE(b.status == calibration::SimulationResult::Status::done);
   CHECK(b.scalars == a.scalars);
   CHECK(b.curves == a.curves);
+
+  // The measurement-only effects change no particle's motion: the run re-measured from its
+  // scoop depth profiles is, bit for bit, a run simulated with them (docs/diagnosis.md,
+  // "Screening").
+  const auto measured = mixer(R"({"kind": "mixer", "experiment": "dry_P_5_W_6",
+      "fidelity": "micro", "stops_s": [0, 0.5], "effects": {"sampling_depth": {"depth_mm":
+      42.5}, "chroma_nonlinearity": {"exponent": 2.2}}})");
+  const calibration::SimulationResult simulated = measured->run(p, 7);
+  REQUIRE(simulated.status == calibration::SimulationResult::Status::done);
+  const auto remeasured = measured->remeasure(p, a.scalars, a.curves);
+  REQUIRE(remeasured.has_value());
+  REQUIRE(remeasured->status == calibration::SimulationResult::Status::done);
+  CHECK(remeasured->scalars == simulated.scalars);
+  CHECK(remeasured->curves == simulated.curves);
+  CHECK(remeasured->scalars.at("rsd_chroma@0.5s") != a.scalars.at("rsd_chroma@0.5s"));
+  // Not at a depth of the profile (0.5 mm steps to 80 mm), or without profiles: no answer.
+  CHECK_FALSE(mixer(R"({"kind": "mixer", "experiment": "dry_P_5_W_6", "fidelity": "micro",
+      "stops_s": [0, 0.5], "effects": {"sampling_depth": {"depth_mm": 42.3}}})")
+                  ->remeasure(p, a.scalars, a.curves)
+                  .has_value());
+  CHECK_FALSE(measured->remeasure(p, a.scalars, {}).has_value());
 }

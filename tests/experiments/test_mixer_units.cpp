@@ -228,6 +228,30 @@ TEST_CASE("A scoop samples the layer under its footprint and maps it to colour",
   CHECK(empty.count == 0);
   CHECK(std::isnan(empty.chroma));
   CHECK(chroma_rsd({s, empty}) == 0.0); // one valid sample: sigma = 0
+
+  // The depth profile: the top is at z = -40 mm, the others 5, 10, 15 and 30 mm below it. At
+  // 0.5 mm steps the first profile depth holding each is 0.5, 5, 10, 15 and 30 mm, so the
+  // profile is 1 A to 4.5 mm, 2 A to 9.5, 3 A to 14.5, 3 A + 1 B to 29.5 and all five from 30.
+  REQUIRE(s.profile_count.size() == static_cast<std::size_t>(kScoopProfileBins));
+  REQUIRE(s.profile_count_a.size() == s.profile_count.size());
+  auto at_mm = [&](double mm) { return static_cast<std::size_t>(mm / kScoopProfileBinMm) - 1; };
+  CHECK(s.profile_count[at_mm(0.5)] == 1);
+  CHECK(s.profile_count[at_mm(4.5)] == 1);
+  CHECK(s.profile_count[at_mm(5.0)] == 2);
+  CHECK(s.profile_count[at_mm(14.5)] == 3);
+  CHECK(s.profile_count[at_mm(15.0)] == 4);
+  CHECK(s.profile_count_a[at_mm(15.0)] == 3);
+  CHECK(s.profile_count[at_mm(29.5)] == 4);
+  CHECK(s.profile_count[at_mm(30.0)] == 5);
+  CHECK(s.profile_count_a.back() == 3);
+  CHECK(kScoopProfileBinMm * kScoopProfileBins == 80.0);
+  // Every profile depth holds what a scoop of that depth takes, by the same test.
+  for (int b = 1; b <= kScoopProfileBins; ++b) {
+    const ScoopSample at =
+        take_scoop(p, 0.0, 0.0, Scoop{0.040, scoop_profile_depth(b)}, SurfaceRule{}, m);
+    CHECK(at.count == s.profile_count[b - 1]);
+    CHECK(at.count_a == s.profile_count_a[b - 1]);
+  }
 }
 
 TEST_CASE("The coarse-graining kernel integrates to one", "[unit][mixer]") {

@@ -18,6 +18,7 @@
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -79,6 +80,15 @@ public:
   /// InputError for invalid input; any exception aborts the campaign, the run being marked
   /// interrupted so that a rerun computes it again.
   virtual SimulationResult run(const Parameters& parameters, std::int64_t seed) const = 0;
+  /// Re-measures a done run whose configuration differs from this simulator's only in how the
+  /// responses are measured (the same particle motion: another scoop depth, another colour
+  /// model): the result run(parameters, seed) would return, computed from that run's stored
+  /// scalars and curves without simulating. The caller vouches for the same motion (a
+  /// measurement-only effect, experiments/effects.hpp). nullopt when this simulator cannot (the
+  /// default) or the stored run lacks what the measurement needs; the caller then simulates.
+  virtual std::optional<SimulationResult>
+  remeasure(const Parameters& parameters, const std::map<std::string, double>& scalars,
+            const std::map<std::string, Curve>& curves) const;
 };
 
 /// One row of the simulator registration table (one table per extension point, as LAMMPS does

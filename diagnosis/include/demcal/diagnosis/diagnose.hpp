@@ -57,6 +57,10 @@ struct DiagnoseOptions {
   /// Part 2 refits the base factors each candidate interacts with (EffectDefinition::
   /// interacts_with) together with its own parameters (--no-base-refit: false).
   bool refit_base = true;
+  /// Part 2's screening (effect_search.hpp, Eq. 9; --screen N): with more candidates than N,
+  /// only the N best by their sensitivity signature, and the measurement-only ones, get the full
+  /// star design; 0: every candidate in full.
+  int screen = 3;
   double segment_mm = 10.0; // depth segments of E_f
   /// FT4 test stroke [mm]; must be the data's (70 mm for the instrument; shorter only for quick
   /// looks and tests on data synthesised with the same stroke).

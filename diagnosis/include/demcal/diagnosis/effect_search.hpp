@@ -29,6 +29,20 @@
 // which makes the surrogate exact for a change that is bilinear in the two (2k + 1 + k m points
 // for k own and m base parameters).
 //
+// Screening (docs/diagnosis.md, "Screening"). With more candidates than `screen`, each is first
+// scored on its sensitivity signature alone: the change at the centre of its star, a_i =
+// Delta_i(0), and for each base parameter l the change its +1 shift adds, b_il = Delta_i(e_l) -
+// Delta_i(0) (points of the star design, so a candidate that passes reuses them). The linear
+// model
+//   Delta_i(alpha, beta) = alpha a_i + sum_l beta_l b_il,  alpha in [-2, 2], beta_l in [-1, 1],
+//                                                                                      (Eq. 9)
+// is fitted per fold by the weighted least squares of Eq. 8 (projected coordinate descent, the
+// exact minimum of a convex quadratic on a box) and scored on the fold's test group by Eq. 5, as
+// the ranking is: the residual pattern projected on the signature, judged on test data only.
+// The best `screen` candidates by that score, and every candidate whose points cost no
+// simulation (SearchCandidate::remeasured), get the full star design; the others are reported
+// with their screening score and left out of the ranking and the selection.
+//
 // Each fold's test group is then predicted with the fitted effect (the test data never enter the
 // fit), and its gaps before and after are scored by Eq. 5 and 6 (scoring.hpp): the ranking, the
 // greedy selection and the verdict use test data only. The best `confirm` candidates are
@@ -69,6 +83,9 @@ inline constexpr const char* kBasePrefix = "base:";
 struct SearchCandidate {
   std::string name;
   std::vector<SearchParameter> parameters; // 1 to 4 of the effect's own, then its base ones
+  /// Its points cost no simulation: a measurement-only effect re-measured on the baseline's
+  /// stored runs. Never pruned by the screening.
+  bool remeasured = false;
   /// The effect's own parameters (Eq. 6's k).
   int own_parameters() const;
 };
@@ -126,6 +143,19 @@ struct EffectSearchOptions {
   ScoreOptions score;
   int grid = 21;           // values per axis of the coarse grid of Eq. 8; >= 3
   std::size_t confirm = 3; // candidates re-simulated at their fitted parameters
+  /// Candidates given the full star design after the screening of Eq. 9 (remeasured ones come
+  /// on top); 0, or no more candidates than this: no screening, every candidate in full.
+  std::size_t screen = 3;
+};
+
+/// One candidate's screening (Eq. 9): its score on the folds' test groups, whether it went on to
+/// the full star design, its fitted signature scale alpha and the runs of its signature points.
+struct ScreenedEffect {
+  std::string effect;
+  EffectScore score;
+  double alpha = 0.0;
+  bool kept = false;
+  std::vector<std::int64_t> runs;
 };
 
 struct RankedEffect {
@@ -140,7 +170,9 @@ struct RankedEffect {
 };
 
 struct EffectSearch {
-  std::vector<RankedEffect> ranking; // best score first
+  /// Every candidate's screening, best screening score first; empty when none was screened.
+  std::vector<ScreenedEffect> screening;
+  std::vector<RankedEffect> ranking; // the candidates searched in full, best score first
   Selection selection;               // greedy over the same folds
   Verdict verdict;
   std::vector<GroupGap> held_out_before; // every held-out group, without an effect
@@ -154,7 +186,7 @@ struct EffectSearch {
   /// The selected effects at their parameters fitted on all the data (base shifts as
   /// kBasePrefix entries): the diagnosed model's extension; empty when none is selected.
   EffectPoint model;
-  std::size_t simulations = 0; // points simulated
+  std::size_t simulations = 0; // distinct points asked of the simulator
 };
 
 /// The search. `observations` carry D, S and the u's; `calibration` and `held_out` index them;
@@ -173,5 +205,7 @@ EffectSearch search_effects(const std::vector<Observation>& observations,
 /// The `ranking` entries of diagnosis.json: {"effect", "score", "score_sd", "params",
 /// "params_sd", "gap_before", "gap_after", "confirmed", "runs"}; gap_* are {group: gap}.
 nlohmann::json to_json(const RankedEffect& r);
+/// {"effect", "score", "score_sd", "alpha", "kept", "runs"}.
+nlohmann::json to_json(const ScreenedEffect& s);
 
 } // namespace demcal::diagnosis

@@ -157,15 +157,30 @@ struct Scoop {
   double diameter = 0.040;
   double depth = 0.020;
 };
+/// The depth profile of a scoop: what the same footprint holds at every scoop depth
+/// d_m = m kScoopProfileBinMm mm, m = 1 .. kScoopProfileBins (to 80 mm, the upper end of the
+/// sampling_depth effect's range), so that a stored run can be re-measured at another depth
+/// without simulating it again (docs/diagnosis.md, "Screening"). Exact at those depths: a
+/// particle counts at d_m by the very test take_scoop applies at depth d_m.
+inline constexpr double kScoopProfileBinMm = 0.5;
+inline constexpr int kScoopProfileBins = 160;
+/// The m-th depth of the profile [m], computed as take_scoop's depth of (m bin) mm is.
+double scoop_profile_depth(int m);
+
 struct ScoopSample {
   double x = 0.0, y = 0.0;      // footprint centre [m]
   long count = 0, count_a = 0;  // particles scooped
   double concentration = kNaN;  // N_A / N; NaN for an empty scoop
   Lab colour{kNaN, kNaN, kNaN}; // mixed_colour(concentration)
   double chroma = kNaN;         // Eq. 20
+  /// Cumulative counts of the footprint at the profile's depths (kScoopProfileBins each):
+  /// profile_count[m - 1] particles, profile_count_a[m - 1] of powder A, at d_m.
+  std::vector<long> profile_count, profile_count_a;
 };
 ScoopSample take_scoop(const std::vector<MixParticle>& particles, double x, double y,
                        const Scoop& scoop, const SurfaceRule& rule, const ColourModel& colours);
+/// The scoop's concentration, colour and chroma from its counts (NaN ones for an empty scoop).
+void measure_scoop(ScoopSample& s, const ColourModel& colours);
 /// Seed Eq. 21 over the scoops' chroma values (empty scoops left out).
 double chroma_rsd(const std::vector<ScoopSample>& samples);
 

@@ -45,8 +45,17 @@ public:
   /// rsd_central@<t>s, chroma@<t>s/p<k> and concentration@<t>s/p<k> for k = 1..points.
   std::vector<std::string> responses() const override;
   void validate(const calibration::Parameters& parameters) const override;
+  /// Also the curves scoop_count@<t>s/p<k> and scoop_count_a@<t>s/p<k>: each scoop's depth
+  /// profile (mixer_observables.hpp), points (depth [mm], cumulative particle count).
   calibration::SimulationResult run(const calibration::Parameters& parameters,
                                     std::int64_t seed) const override;
+  /// From a stored run's scoop depth profiles: the scoops at this simulator's scoop depth and
+  /// colour model (the sampling_depth and chroma_nonlinearity effects), every other response as
+  /// stored. nullopt when a profile is missing (a run stored before profiles were) or the depth is
+  /// not one of the profile's (kScoopProfileBinMm steps to 80 mm).
+  std::optional<calibration::SimulationResult>
+  remeasure(const calibration::Parameters& parameters, const std::map<std::string, double>& scalars,
+            const std::map<std::string, calibration::Curve>& curves) const override;
 
   const MixingExperiment& experiment() const { return experiment_; }
   /// The base sets by material, at the FT4 preset of the preset's name.
