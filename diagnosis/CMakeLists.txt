@@ -5,7 +5,7 @@
 # each run in the store) for `demcal diagnose`.
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 add_library(demcal_diagnosis src/observations.cpp src/distributions.cpp src/statistics.cpp
-  src/scoring.cpp src/holdout.cpp src/effect_search.cpp src/diagnose.cpp)
+  src/scoring.cpp src/holdout.cpp src/effect_search.cpp src/identifiability.cpp src/diagnose.cpp)
 add_library(demcal::diagnosis ALIAS demcal_diagnosis)
 set_target_properties(demcal_diagnosis PROPERTIES EXPORT_NAME diagnosis
   OUTPUT_NAME demcal_diagnosis)

@@ -14,6 +14,7 @@
 #include "demcal/db/store.hpp"
 #include "demcal/diagnosis/effect_search.hpp"
 #include "demcal/diagnosis/holdout.hpp"
+#include "demcal/diagnosis/identifiability.hpp"
 #include "demcal/experiments/dataset.hpp"
 #include "demcal/experiments/effects.hpp"
 #include "demcal/experiments/ft4_calibration.hpp"
@@ -721,6 +722,15 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     fitted.push_back(all[i]);
   if (held.empty()) throw std::runtime_error("diagnose: no held-out observation has a prediction");
   const GapSummary gap = compute_gap(held, standard_groups(held));
+  // Identifiability (identifiability.hpp, Eq. 10): how differently the in-tolerance sets of
+  // u_input predict each measurement, and which held-out one would separate them best.
+  const std::optional<Identifiability> ident =
+      spread.empty() ? std::nullopt
+                     : std::optional<Identifiability>(
+                           identifiability(all, spread, final_split.calibrate, gap.alpha));
+  if (!ident)
+    notes.push_back("identifiability not assessed: no in-tolerance parameter sets were simulated "
+                    "(u_input not estimated)");
   const GapSummary on_calibration =
       fitted.empty() ? GapSummary{} : compute_gap(fitted, standard_groups(fitted));
 
@@ -966,6 +976,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       {"effects_named", named},
       {"ranking", ranking},
       {"part2", part2},
+      {"identifiability", ident ? to_json(*ident) : nlohmann::json(nullptr)},
       {"groups", groups},
       {"runs", run_ids},
       {"global", {{"chi2", gap.chi2}, {"dof", gap.dof}, {"p", gap.p_global}, {"alpha", gap.alpha}}},
@@ -1056,6 +1067,27 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
          << fmt_g(100.0 * search->calibration_after[g].gap, 3) << " % | "
          << (search->calibration_after[g].significant ? "yes" : "no") << " |\n";
   }
+  if (ident) {
+    md << "\n## Identifiability\n\n"
+       << ident->sets << " parameter sets that fit the calibration data equally well (the "
+       << "in-tolerance sample of u_input), each simulated at seed 1. Separation (Eq. 10): "
+       << "sum over a measurement's observations of (sd over the sets / u)^2, u without "
+       << "u_input; a measurement separates the sets above the chi-square "
+       << fmt_g(100.0 * (1.0 - gap.alpha), 3) << " % quantile. The calibration is "
+       << (ident->unique ? "**unique** for the held-out data (no held-out measurement separates "
+                           "the sets)"
+                         : "**not unique**: held-out measurements tell the sets apart")
+       << (ident->best.empty()
+               ? std::string(".")
+               : "; the additional measurement that separates them best: **" + ident->best + "**.")
+       << "\n\n| measurement | kind | n | separation | threshold | separates | calibration data "
+          "| largest sd / u (where) |\n|---|---|---|---|---|---|---|---|\n";
+    for (const MeasurementSeparation& x : ident->measurements)
+      md << "| " << x.measurement << " | " << x.kind << " | " << x.observations << " | "
+         << fmt_g(x.separation, 3) << " | " << fmt_g(x.threshold, 3) << " | "
+         << (x.separates ? "yes" : "no") << " | " << (x.in_calibration ? "yes" : "no") << " | "
+         << fmt_g(x.max_ratio, 3) << " (" << x.max_observation << ") |\n";
+  }
   md << "\n## Observations\n\n| id | role | measured | predicted | u_meas | u_seed | u_num |\n"
      << "|---|---|---|---|---|---|---|\n";
   for (const Observation& x : all)
@@ -1133,6 +1165,12 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     r.summary.push_back(g.group + ": gap " + fmt_g(100.0 * g.gap, 3) + " %, u_val " +
                         fmt_g(100.0 * g.u_val, 3) + " %, z " + fmt_g(g.z, 3) +
                         (g.significant ? " (significant)" : ""));
+  if (ident)
+    r.summary.push_back(
+        std::string("identifiability: ") +
+        (ident->unique ? "the in-tolerance sets predict the held-out data alike"
+                       : "the in-tolerance sets predict the held-out data differently") +
+        (ident->best.empty() ? std::string() : "; best separated by " + ident->best));
   for (const std::string& n : notes)
     r.summary.push_back("note: " + n);
   return r;

@@ -1,6 +1,6 @@
 demcal_add_test(test_diagnosis_stats LABEL unit
   SOURCES test_distributions.cpp test_observations.cpp test_statistics.cpp test_false_alarms.cpp
-          test_holdout.cpp test_scoring.cpp test_effect_search.cpp
+          test_holdout.cpp test_scoring.cpp test_effect_search.cpp test_identifiability.cpp
   LIBS demcal_diagnosis)
 # `demcal diagnose` end to end at the micro preset (runs the executable and the synth command).
 if(TARGET demcal)

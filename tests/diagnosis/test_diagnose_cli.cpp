@@ -46,6 +46,8 @@ TEST_CASE("diagnose finds no significant gap on synthetic data from the calibrat
   CHECK(d["verdict"] == "no_significant_gap");
   CHECK(d["effects_named"].empty());
   CHECK(d["runs"].size() == 4); // two speeds, two seeds each
+  // Given parameter files, there is no in-tolerance set to compare: not assessed, and said so.
+  CHECK(d["identifiability"].is_null());
   bool has_ef = false;
   for (const auto& g : d["groups"]) {
     for (const char* key : {"group", "gap", "u_val", "z", "significant"})
