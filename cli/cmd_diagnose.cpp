@@ -1,4 +1,4 @@
-// demcal diagnose --data FILE|DIR [--material M | --calibration ID] [--parameters M=FILE]
+// demcal diagnose --data FILE|DIR [--material M | --calibration ID[,ID...]] [--parameters M=FILE]
 //   [--holdout SPEC] [--fidelity F] [--jobs N] [--executor local|mpi] [--db FILE] [--out DIR]
 //   [--replicas N] [--input-samples N] [--u-num F] [--candidates LIST|none] [--test-split SPEC]
 //   [--no-base-refit] [--screen N]:
@@ -30,7 +30,7 @@ int cmd_diagnose(Args& args) {
   diagnosis::DiagnoseOptions o;
   const auto data = args.value("--data");
   const auto material = args.value("--material");
-  const long long calibration = args.integer("--calibration", -1, 1, (1LL << 62));
+  const auto calibration = args.value("--calibration");
   const auto parameters = args.value("--parameters");
   o.holdout = args.value("--holdout", "");
   o.effects_file = args.value("--effects", "");
@@ -65,9 +65,25 @@ int cmd_diagnose(Args& args) {
   if (!data) throw InputError(std::string("diagnose needs --data FILE|DIR; usage: ") + kUsage);
   o.data = *data;
   if (material) o.materials = {*material};
-  if (calibration >= 0) {
-    if (material && calibration < 0) throw InputError("--calibration needs an id");
-    o.calibration = calibration;
+  if (calibration) {
+    std::size_t pos = 0;
+    while (pos <= calibration->size()) {
+      const std::size_t comma = std::min(calibration->find(',', pos), calibration->size());
+      const std::string item = calibration->substr(pos, comma - pos);
+      std::size_t used = 0;
+      long long id = 0;
+      try {
+        id = std::stoll(item, &used);
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (item.empty() || used != item.size() || id < 1)
+        throw InputError("option --calibration: \"" + item +
+                         "\" is not a calibration id (a positive integer; a list ID,ID,... gives "
+                         "one per material)");
+      o.calibrations.push_back(id);
+      pos = comma + 1;
+    }
   }
   if (parameters) {
     std::string list = *parameters;

@@ -62,10 +62,12 @@ const Command kCommands[] = {
 #endif
 #if defined(DEMCAL_HAVE_EXPERIMENTS) && defined(DEMCAL_HAVE_DIAGNOSIS)
     {"diagnose",
-     "where the sim-to-real gap lies: diagnose --data FILE|DIR [--material M | --calibration ID] "
+     "where the sim-to-real gap lies: diagnose --data FILE|DIR [--material M | --calibration "
+     "ID[,ID...]] "
      "[--holdout SPEC] [--fidelity quick] [--jobs N] [--executor local|mpi] [--db FILE] "
      "[--out DIR] [--candidates EFFECT,...|none] [--test-split SPEC] [--effects FILE]",
-     "demcal diagnose --data FILE|DIR [--material M | --calibration ID] [--parameters M=FILE,...]\n"
+     "demcal diagnose --data FILE|DIR [--material M | --calibration ID[,ID...]]\n"
+     "                [--parameters M=FILE,...]\n"
      "                [--holdout SPEC] [--fidelity quick] [--jobs N] [--executor local|mpi]\n"
      "                [--db FILE] [--out DIR] [--replicas N] [--input-samples N]\n"
      "                [--u-num FRACTION] [--stroke MM] [--candidates EFFECT,...|none]\n"

@@ -341,16 +341,21 @@ void validate(const DiagnoseOptions& o) {
                                                       "and the bulk density")
                                         : o.holdout) +
                      "): nothing to diagnose beyond what the calibration fitted");
-  if (o.calibration) {
+  if (!o.calibrations.empty()) {
     if (!fs::exists(o.db)) throw InputError(o.db + ": no store to read --calibration from");
     db::Store store(o.db, db::OpenMode::read_only);
-    const auto cal = store.calibration(db::CalibrationId{*o.calibration});
-    if (!cal)
-      throw InputError("--calibration " + std::to_string(*o.calibration) +
-                       ": no such calibration in " + o.db);
-    if (materials.size() != 1)
-      throw InputError("--calibration " + std::to_string(*o.calibration) +
-                       " calibrates one material: give --material too");
+    std::set<std::int64_t> seen;
+    for (std::int64_t id : o.calibrations) {
+      if (!seen.insert(id).second)
+        throw InputError("--calibration " + std::to_string(id) + " is given twice");
+      if (!store.calibration(db::CalibrationId{id}))
+        throw InputError("--calibration " + std::to_string(id) + ": no such calibration in " +
+                         o.db);
+    }
+    if (o.calibrations.size() == 1 && materials.size() != 1)
+      throw InputError("--calibration " + std::to_string(o.calibrations.front()) +
+                       " calibrates one material: give --material too, or one id per material "
+                       "(--calibration ID,ID,...)");
   }
 }
 
@@ -387,28 +392,49 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     for (const std::string& line : experiments::provenance_lines(*x))
       provenance.push_back(line);
 
-  // 1. The calibrated parameter sets.
+  // 1. The calibrated parameter sets. The stored calibrations by the material they calibrate,
+  // checked before anything is simulated.
+  struct Stored {
+    std::int64_t id = 0;
+    db::CalibrationRecord record;
+    calibration::Parameters optimum;
+    Ft4Parameters parameters;
+  };
+  std::map<std::string, Stored> stored_calibrations;
+  for (std::int64_t id : o.calibrations) {
+    const std::string which = "--calibration " + std::to_string(id);
+    const auto rec = store.calibration(db::CalibrationId{id});
+    const auto camp = store.campaign(rec->campaign);
+    auto sim = calibration::rebuild_simulator(*camp, registry);
+    const auto* ft4 = dynamic_cast<const experiments::Ft4Simulator*>(sim.get());
+    if (!ft4) throw InputError(which + ": its campaign is not an FT4 calibration");
+    const std::string material = ft4->material();
+    if (std::find(materials.begin(), materials.end(), material) == materials.end())
+      throw InputError(which + " calibrates " + material + ", not " +
+                       (materials.size() == 1
+                            ? materials.front()
+                            : "a material of the data (" + join(materials) + ")"));
+    if (ft4->fidelity() != o.fidelity)
+      throw InputError(which + " was made at the " + ft4->fidelity() + " preset, not " +
+                       o.fidelity);
+    if (stored_calibrations.count(material))
+      throw InputError(which + " calibrates " + material + ", as --calibration " +
+                       std::to_string(stored_calibrations.at(material).id) +
+                       " does: one per material");
+    Stored s{id, *rec, rec->optimum.get<calibration::Parameters>(), {}};
+    s.parameters = ft4->parameters_for(s.optimum);
+    stored_calibrations.emplace(material, std::move(s));
+  }
   std::map<std::string, Calibrated> cal;
   for (const std::string& name : materials) {
     Calibrated c;
     if (auto it = o.parameter_files.find(name); it != o.parameter_files.end()) {
       c.parameters = experiments::load_parameters(it->second);
       c.source = "parameter file " + it->second;
-    } else if (o.calibration) {
-      const auto rec = store.calibration(db::CalibrationId{*o.calibration});
-      const auto camp = store.campaign(rec->campaign);
-      auto sim = calibration::rebuild_simulator(*camp, registry);
-      const auto* ft4 = dynamic_cast<const experiments::Ft4Simulator*>(sim.get());
-      if (!ft4) throw InputError("--calibration: its campaign is not an FT4 calibration");
-      if (ft4->material() != name)
-        throw InputError("--calibration " + std::to_string(*o.calibration) + " calibrates " +
-                         ft4->material() + ", not " + name);
-      if (ft4->fidelity() != o.fidelity)
-        throw InputError("--calibration " + std::to_string(*o.calibration) + " was made at the " +
-                         ft4->fidelity() + " preset, not " + o.fidelity);
-      c.parameters = ft4->parameters_for(rec->optimum.get<calibration::Parameters>());
-      c.source = "stored calibration " + std::to_string(*o.calibration);
-      c.campaign = rec->campaign;
+    } else if (auto st = stored_calibrations.find(name); st != stored_calibrations.end()) {
+      c.parameters = st->second.parameters;
+      c.source = "stored calibration " + std::to_string(st->second.id);
+      c.campaign = st->second.record.campaign;
     } else {
       say("calibrating " + name + " at the " + o.fidelity + " preset");
       const experiments::MaterialFile mf = experiments::load_material(name);

@@ -2,6 +2,7 @@
 // by `demcal synth` from a truth with no effect (the calibrated set is the truth's) gives
 // `no_significant_gap` with every output written; bad input is refused with exit status 2
 // before any simulation.
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
@@ -110,4 +111,31 @@ TEST_CASE("diagnose refuses data without held-out observations and foreign calib
           "rate_dependence is already in the model");
   refused({"--effects", dir.file("missing.json")}, "missing.json");
   CHECK_FALSE(std::filesystem::exists(dir.file("s.sqlite")));
+
+  // Stored calibrations (the micro reachability store: calibration 6 is P_32's, 13 P_5's): one of
+  // another material, an id twice, a bad id, and a list on data of one material.
+  const std::string store = dir.file("reach.sqlite");
+  std::filesystem::copy_file(std::string(DEMCAL_SOURCE_DIR) +
+                                 "/bench/campaign/stores/reach_micro.sqlite",
+                             store);
+  const std::string p5 = std::string(DEMCAL_SOURCE_DIR) + "/experiments/data/materials/P_5.json";
+  auto stored = [&](const std::string& ids, const std::string& message,
+                    const std::string& fidelity = "micro") {
+    const auto p = run_demcal({"diagnose", "--data", p5, "--calibration", ids, "--fidelity",
+                               fidelity, "--db", store, "--out", dir.file("cal_out")});
+    INFO(p.err);
+    CHECK(p.rc == 2);
+    CHECK(p.err.find(message) != std::string::npos);
+  };
+  stored("6", "calibrates P_32, not P_5");
+  stored("13,13", "is given twice");
+  stored("13,x", "\"x\" is not a calibration id");
+  stored("13,6", "calibrates P_32, not P_5");
+  stored("999", "no such calibration");
+  const auto runs = run_demcal({"runs", "list", "--db", store, "--csv"});
+  REQUIRE(runs.rc == 0);
+  const auto before = std::count(runs.out.begin(), runs.out.end(), '\n');
+  stored("13", "was made at the micro preset, not quick", "quick");
+  const auto after = run_demcal({"runs", "list", "--db", store, "--csv"});
+  CHECK(std::count(after.out.begin(), after.out.end(), '\n') == before); // nothing simulated
 }

@@ -24,8 +24,11 @@ namespace demcal::diagnosis {
 struct DiagnoseOptions {
   std::string data;                   // --data FILE|DIR
   std::vector<std::string> materials; // --material (empty: every material of the dataset)
-  /// --calibration ID: a stored calibration (db calibrations table) of one material.
-  std::optional<std::int64_t> calibration;
+  /// --calibration ID[,ID...]: stored calibrations (db calibrations table), at most one per
+  /// material; each serves the material it calibrates. One id alone on data of several
+  /// materials needs --material; materials without a calibration or a parameter file are
+  /// calibrated now.
+  std::vector<std::int64_t> calibrations;
   /// --parameters MATERIAL=FILE: calibrated sets given as parameter files (no calibration run).
   std::map<std::string, std::string> parameter_files;
   std::string holdout; // --holdout SPEC ("" = default)
