@@ -115,9 +115,8 @@ TEST_CASE("diagnose refuses data without held-out observations and foreign calib
   // Stored calibrations (the micro reachability store: calibration 6 is P_32's, 13 P_5's): one of
   // another material, an id twice, a bad id, and a list on data of one material.
   const std::string store = dir.file("reach.sqlite");
-  std::filesystem::copy_file(std::string(DEMCAL_SOURCE_DIR) +
-                                 "/bench/campaign/stores/reach_micro.sqlite",
-                             store);
+  std::filesystem::copy_file(
+      std::string(DEMCAL_SOURCE_DIR) + "/bench/campaign/stores/reach_micro.sqlite", store);
   const std::string p5 = std::string(DEMCAL_SOURCE_DIR) + "/experiments/data/materials/P_5.json";
   auto stored = [&](const std::string& ids, const std::string& message,
                     const std::string& fidelity = "micro") {
