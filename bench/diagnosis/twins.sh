@@ -22,7 +22,10 @@
 #
 # Environment: TWINS_STORE, TWINS_FIDELITY (quick), TWINS_REPLICAS (2), TWINS_JOBS (2: runs at a
 # time), TWINS_CANDIDATES (diagnose --candidates; default none: part 1 only, where the gap lies;
-# "all" runs part 2 over the whole effect library), TWINS_ARGS (more diagnose options).
+# "all" runs part 2 over the whole effect library), TWINS_ARGS (more diagnose options; e.g.
+# "--calibration ID,ID" diagnoses with the powders' stored calibrations instead of calibrating:
+# copy bench/campaign/stores/reach_PRESET.sqlite to TWINS_STORE, whose calibrations table lists
+# them, and their in-tolerance sets give u_input and the identifiability table).
 # Writes out/twins_diagnosis/PAIR/{diagnosis.json,report.md,...} and prints each summary.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
