@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <map>
 #include <set>
 #include <thread>
 #include <utility>
@@ -403,9 +404,15 @@ private:
   bool evaluate(const Eigen::MatrixXd& points, Progress::Stage stage, int round,
                 const Eigen::VectorXd& centre) {
     std::vector<PlannedRun> runs;
-    for (Eigen::Index i = 0; i < points.rows(); ++i)
+    // A repeated point is a replicate: its q-th repeat shifts the seeds by q replicates
+    // (CampaignOptions::replicates).
+    std::map<std::vector<double>, std::int64_t> repeats;
+    for (Eigen::Index i = 0; i < points.rows(); ++i) {
+      const Eigen::VectorXd x = points.row(i).transpose();
+      const std::int64_t q = repeats[std::vector<double>(x.data(), x.data() + x.size())]++;
       for (std::int64_t seed : seeds_)
-        runs.push_back(planned(points.row(i).transpose(), seed));
+        runs.push_back(planned(x, seed + q * static_cast<std::int64_t>(seeds_.size())));
+    }
     std::vector<Observation> batch =
         eval_.evaluate(runs, stage, round, o_.on_failure == OnFailure::stop);
     if (!record(batch)) return false;

@@ -696,12 +696,23 @@ TEST_CASE("A quadratic surrogate on a Box-Behnken design calibrates a curved res
   REQUIRE_FALSE(surrogates.empty());
   CHECK(surrogates.front().type == "quadratic");
   CHECK(surrogates.front().coefficients.at("terms").size() == 10);
-  // Box-Behnken for 3 factors: 12 runs and BB 1960's 3 centre points, which with one seed are
-  // one computation: 13 distinct runs per design, plus a verification run per round.
+  // Box-Behnken for 3 factors: 12 runs and BB 1960's 3 centre points, replicates at seeds 1, 2
+  // and 3 (the same point at one seed would be one stored run): 15 distinct runs, plus the
+  // verification run.
+  REQUIRE(s.rounds.size() == 1);
   CHECK(s.rounds.front().planned == 15);
-  CHECK(s.rounds.front().fitted == 13);
-  CHECK(s.runs == 13 * s.rounds.size() + s.rounds.size());
-  CHECK(store.runs({}, false).size() == s.runs);
+  CHECK(s.rounds.front().fitted == 15);
+  CHECK(s.runs == 16);
+  const std::vector<db::RunRecord> runs = store.runs({}, false);
+  CHECK(runs.size() == s.runs);
+  std::set<std::int64_t> centre_seeds;
+  for (const db::RunRecord& r : runs)
+    if (r.parameters.at("x1").get<double>() == 0.5 && r.parameters.at("x2").get<double>() == 0.5 &&
+        std::abs(r.parameters.at("x3").get<double>() - std::sqrt(10.0)) < 1e-9)
+      centre_seeds.insert(r.seed);
+  CHECK(centre_seeds == std::set<std::int64_t>{1, 2, 3});
+  // Three distinct centre runs: no point of the fit has leverage 1, so Q^2 exists.
+  CHECK(std::isfinite(surrogates.front().diagnostics.at("q2").get<double>()));
 }
 
 TEST_CASE("A run that two rounds share counts once in the summary",
@@ -725,9 +736,10 @@ TEST_CASE("A run that two rounds share counts once in the summary",
   const Summary s = run_in(path, c);
   INFO(s.to_json().dump(2));
   REQUIRE(s.rounds.size() >= 2);
-  // 13 distinct runs per Box-Behnken design (its 3 centre points are one) and a verification
-  // run per round, less the runs a refinement design shares with what came before.
-  CHECK(s.runs < 14 * s.rounds.size());
+  // 15 distinct runs per Box-Behnken design (its 3 centre points replicated at seeds 1-3) and a
+  // verification run per round, less the runs a refinement design shares with what came before
+  // (its centre at seed 1 is the verification run of the optimum it is centred on).
+  CHECK(s.runs < 16 * s.rounds.size());
   const db::Store store(path, db::OpenMode::read_only);
   CHECK(store.runs({}, false).size() == s.runs);
   CHECK(s.computed == s.runs);

@@ -142,7 +142,11 @@ struct Options {
   /// Seeds the Latin hypercube, the optimiser's multistart and the simulation seeds.
   std::int64_t seed = 1;
   /// Simulations per point, with seeds seed, seed + 1, ...; the fit uses each as an observation
-  /// (pure error for the lack-of-fit test), the verification their mean.
+  /// (pure error for the lack-of-fit test), the verification their mean. A design that lists a
+  /// point more than once (the centre points of Box-Behnken and central composite designs)
+  /// replicates it: its q-th repeat (q = 0, 1, ...) runs at seeds seed + q replicates, ...,
+  /// because the same point at the same seed is the same stored run, which would leave the
+  /// repeats without the seed-to-seed scatter they stand for (and the centre with leverage 1).
   int replicates = 1;
   /// Simulations per verification point, at seeds seed .. seed + n - 1; nullopt: `replicates`.
   /// Where the seed-to-seed scatter of a response is comparable to the tolerance (the micro
