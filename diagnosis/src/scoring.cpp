@@ -103,7 +103,11 @@ Selection greedy_selection(const std::vector<Candidate>& candidates, const GapEv
     if (!best) break;
     const int k = best->score.parameters;
     best->threshold = k > 0 ? chi2_upper_quantile(options.alpha, k) : 0.0;
-    best->significant = best->score.improvement > best->threshold;
+    // z_(1 - alpha) of the standard normal: P(Z > z) = alpha <=> P(Z^2 > z^2) = 2 alpha.
+    const double z = std::sqrt(chi2_upper_quantile(std::min(2.0 * options.alpha, 0.999), 1.0));
+    best->score_threshold = z * best->score.score_sd;
+    best->significant = best->score.improvement > best->threshold &&
+                        best->score.improvement > best->score_threshold;
     if (!best->significant) {
       sel.stopped = best;
       break;
@@ -150,6 +154,7 @@ nlohmann::json step_json(const SelectionStep& s) {
   nlohmann::json j = to_json(s.score);
   j["name"] = s.name;
   j["threshold"] = s.threshold;
+  j["score_threshold"] = s.score_threshold;
   j["significant"] = s.significant;
   return j;
 }

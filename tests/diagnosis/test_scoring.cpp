@@ -149,6 +149,31 @@ TEST_CASE("greedy selection names both true effects and stops", "[greedy]") {
   CHECK_THROWS_AS(greedy_selection({{"a", 1}}, unstable), demcal::InvariantError);
 }
 
+TEST_CASE("greedy selection does not name an effect whose improvement is within its noise",
+          "[greedy]") {
+  // "over" moves a 3 u_val gap by 4.5 u_val, to -1.5: chi2 drops by 9 - 2.25 = 6.75, above the
+  // chi-square threshold 3.84 at one parameter, but the drop's sd (Eq. 6, rho = 1) is
+  // 2 x 4.5 = 9 and 6.75 < 1.645 x 9: not named. "exact" removes a 5 u_val gap: 25 > 1.645 x 10.
+  const GapEvaluator overshoot = [](const std::vector<std::string>& set) {
+    return std::vector<GroupGap>{gap("g1", has(set, "over") ? -0.015 : 0.03, 0.01)};
+  };
+  const Selection none = greedy_selection({{"over", 1}}, overshoot);
+  CHECK(none.selected.empty());
+  REQUIRE(none.stopped.has_value());
+  CHECK(none.stopped->score.improvement == Approx(6.75));
+  CHECK(none.stopped->score.improvement > none.stopped->threshold);
+  CHECK(none.stopped->score.score_sd == Approx(9.0));
+  CHECK(none.stopped->score_threshold == Approx(1.6448536 * 9.0).epsilon(1e-6));
+  CHECK_FALSE(none.stopped->significant);
+  const GapEvaluator clean = [](const std::vector<std::string>& set) {
+    return std::vector<GroupGap>{gap("g1", has(set, "exact") ? 0.0 : 0.05, 0.01)};
+  };
+  const Selection one = greedy_selection({{"exact", 1}}, clean);
+  CHECK(one.selected == std::vector<std::string>{"exact"});
+  CHECK(one.steps.front().score_threshold == Approx(1.6448536 * 10.0).epsilon(1e-6));
+  CHECK(to_json(one).at("steps").at(0).contains("score_threshold"));
+}
+
 TEST_CASE("verdicts follow part 1 and the Holm-corrected after-gaps", "[verdict]") {
   GapSummary quiet;
   quiet.significant_global = false;

@@ -61,8 +61,11 @@ using GapEvaluator = std::function<std::vector<GroupGap>(const std::vector<std::
 struct SelectionStep {
   std::string name;
   EffectScore score;
-  double threshold = 0;     // chi-square upper alpha quantile at k (0 for k = 0)
-  bool significant = false; // improvement > threshold
+  double threshold = 0; // chi-square upper alpha quantile at k (0 for k = 0)
+  /// z_(1 - alpha) score_sd: what the improvement must exceed to be above 0 beyond its own
+  /// noise (Eq. 6; one-sided normal quantile, 1.645 at alpha 0.05).
+  double score_threshold = 0;
+  bool significant = false; // improvement > threshold and improvement > score_threshold
 };
 
 struct Selection {
@@ -77,9 +80,15 @@ struct Selection {
 
 /// Forward selection: from the baseline, score every remaining candidate against the current set
 /// (Eq. 5, the u_val of the baseline in every step so chi2 keeps one scale), take the best score
-/// (the first listed on a tie), and add it while its improvement exceeds the chi-square upper
-/// alpha quantile at its k parameters (a likelihood-ratio test of the nested models; k = 0: any
-/// improvement > 0). Candidate names must be unique and k >= 0 (InputError).
+/// (the first listed on a tie), and add it while both
+///  - its improvement exceeds the chi-square upper alpha quantile at its k parameters (a
+///    likelihood-ratio test of the nested models; k = 0: any improvement > 0), and
+///  - its improvement exceeds z_(1 - alpha) times its score_sd (it is above 0 beyond the noise
+///    of the gaps it is computed from, Eq. 6). The test parts are predicted by fits to other
+///    data, so a change d of a gap x (in units of u) improves chi2 by 2 x d - d^2 with sd 2 d:
+///    the first test alone would name an effect whose large change happens to pass one noisy
+///    group; the second asks that x exceed d / 2 by z.
+/// Candidate names must be unique and k >= 0 (InputError).
 Selection greedy_selection(const std::vector<Candidate>& candidates, const GapEvaluator& evaluate,
                            const ScoreOptions& options = {});
 
