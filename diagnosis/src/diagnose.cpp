@@ -1184,9 +1184,17 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     r.summary.push_back("  " + line);
   for (const auto& [name, c] : cal)
     r.summary.push_back("calibration of " + name + ": " + c.source);
-  r.summary.push_back("verdict: " + gap.verdict + " (chi2 " + fmt_g(gap.chi2, 4) + " on " +
+  // Part 1's answer, then the diagnosis's (diagnosis.json "verdict"), which part 2 may change.
+  r.summary.push_back("part 1: " + gap.verdict + " (chi2 " + fmt_g(gap.chi2, 4) + " on " +
                       std::to_string(gap.dof) +
                       " held-out observations, p = " + fmt_g(gap.p_global, 3) + ")");
+  r.summary.push_back("verdict: " + verdict +
+                      (search && !search->selection.selected.empty()
+                           ? " by " + join(search->selection.selected)
+                           : std::string()) +
+                      (search && !search->verdict.remaining.empty()
+                           ? "; remaining: " + join(search->verdict.remaining)
+                           : std::string()));
   for (const GroupGap& g : gap.groups)
     r.summary.push_back(g.group + ": gap " + fmt_g(100.0 * g.gap, 3) + " %, u_val " +
                         fmt_g(100.0 * g.u_val, 3) + " %, z " + fmt_g(g.z, 3) +
