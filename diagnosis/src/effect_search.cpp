@@ -204,16 +204,9 @@ std::vector<double> fit_columns(const std::vector<Observation>& obs,
   return v;
 }
 
+/// The sample sd of the folds' fits; 0 with one fold.
 double sample_sd(const std::vector<double>& v) {
-  if (v.size() < 2) return 0.0;
-  double m = 0.0;
-  for (double x : v)
-    m += x;
-  m /= static_cast<double>(v.size());
-  double ss = 0.0;
-  for (double x : v)
-    ss += (x - m) * (x - m);
-  return std::sqrt(ss / static_cast<double>(v.size() - 1));
+  return v.size() < 2 ? 0.0 : replica_sd(v);
 }
 
 } // namespace

@@ -5,6 +5,7 @@
 #include <set>
 
 #include "demcal/diagnosis/distributions.hpp"
+#include "demcal/diagnosis/statistics.hpp"
 #include "demcal/util/error.hpp"
 #include "demcal/util/format.hpp"
 
@@ -29,17 +30,6 @@ std::pair<std::string, std::string> measurement_of(const std::string& id) {
     return {"mix/" + o.subject + "/fill_level", "fill_level"};
   }
   throw InvariantError("identifiability: an observable without a measurement");
-}
-
-double sample_sd(const std::vector<double>& v) {
-  double m = 0.0;
-  for (double x : v)
-    m += x;
-  m /= static_cast<double>(v.size());
-  double ss = 0.0;
-  for (double x : v)
-    ss += (x - m) * (x - m);
-  return std::sqrt(ss / static_cast<double>(v.size() - 1));
 }
 
 } // namespace
@@ -74,7 +64,7 @@ Identifiability identifiability(const std::vector<Observation>& obs,
                                obs[i].u_num * obs[i].u_num);
     // Without any uncertainty of comparison, a relative 0.1 % of |D| (as the search weighs).
     const double scale = u > 0.0 ? u : std::max(1e-3 * std::abs(obs[i].measured), 1e-300);
-    const double ratio = sample_sd(v) / scale;
+    const double ratio = replica_sd(v) / scale;
     m.separation += ratio * ratio;
     ++m.observations;
     m.sets = std::min(m.sets, v.size());
