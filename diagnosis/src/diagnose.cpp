@@ -396,8 +396,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   // checked before anything is simulated.
   struct Stored {
     std::int64_t id = 0;
-    db::CalibrationRecord record;
-    calibration::Parameters optimum;
+    db::CampaignId campaign;
     Ft4Parameters parameters;
   };
   std::map<std::string, Stored> stored_calibrations;
@@ -421,9 +420,9 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       throw InputError(which + " calibrates " + material + ", as --calibration " +
                        std::to_string(stored_calibrations.at(material).id) +
                        " does: one per material");
-    Stored s{id, *rec, rec->optimum.get<calibration::Parameters>(), {}};
-    s.parameters = ft4->parameters_for(s.optimum);
-    stored_calibrations.emplace(material, std::move(s));
+    stored_calibrations.emplace(
+        material, Stored{id, rec->campaign,
+                         ft4->parameters_for(rec->optimum.get<calibration::Parameters>())});
   }
   std::map<std::string, Calibrated> cal;
   for (const std::string& name : materials) {
@@ -434,7 +433,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     } else if (auto st = stored_calibrations.find(name); st != stored_calibrations.end()) {
       c.parameters = st->second.parameters;
       c.source = "stored calibration " + std::to_string(st->second.id);
-      c.campaign = st->second.record.campaign;
+      c.campaign = st->second.campaign;
     } else {
       say("calibrating " + name + " at the " + o.fidelity + " preset");
       const experiments::MaterialFile mf = experiments::load_material(name);
