@@ -15,7 +15,7 @@ namespace {
 double weight_scale(const Observation& o) {
   const double u = std::sqrt(o.u_meas * o.u_meas + o.u_seed * o.u_seed + o.u_input * o.u_input +
                              o.u_num * o.u_num);
-  return u > 0.0 ? u : std::max(1e-3 * std::abs(o.measured), 1e-300);
+  return diagnosis::weight_scale(u, o.measured);
 }
 
 /// One effect of a fitted set: its surrogate and its coded parameters.

@@ -62,8 +62,7 @@ Identifiability identifiability(const std::vector<Observation>& obs,
     MeasurementSeparation& m = list[it->second];
     const double u = std::sqrt(obs[i].u_meas * obs[i].u_meas + obs[i].u_seed * obs[i].u_seed +
                                obs[i].u_num * obs[i].u_num);
-    // Without any uncertainty of comparison, a relative 0.1 % of |D| (as the search weighs).
-    const double scale = u > 0.0 ? u : std::max(1e-3 * std::abs(obs[i].measured), 1e-300);
+    const double scale = weight_scale(u, obs[i].measured);
     const double ratio = replica_sd(v) / scale;
     m.separation += ratio * ratio;
     ++m.observations;

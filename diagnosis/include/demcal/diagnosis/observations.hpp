@@ -15,6 +15,8 @@
 //   mix/<experiment>/rsd@<t>s              relative standard deviation of the mixture at stop t
 //   mix/<experiment>/fill_level            fill level of the vessel
 // Names are [A-Za-z0-9_.-]+; numbers are plain decimals (digits, optionally '.' and digits).
+#include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <string>
 #include <vector>
@@ -52,6 +54,11 @@ struct ObservationId {
   int point = 0;            // chroma, 1-based sampling point
 };
 
+/// An uncertainty u of an observation measured at D as a weight's scale: u itself, or 0.1 % of
+/// |D| where u is 0 (an observation without any uncertainty still weighs, and finitely).
+inline double weight_scale(double u, double measured) {
+  return u > 0.0 ? u : std::max(1e-3 * std::abs(measured), 1e-300);
+}
 /// Parses an id of the grammar above; InputError naming the id and the grammar otherwise.
 ObservationId parse_id(const std::string& id);
 /// The canonical spelling (numbers in their shortest decimal form, "100", "0.5"), so
