@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <iterator>
 #include <limits>
 #include <set>
 #include <sstream>
@@ -608,6 +609,17 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   // u_input: parameter sets of the calibration's in-tolerance set (its surrogates within its
   // tolerance of the targets), each simulated at seed 1 for every FT4 condition of its material.
   std::map<std::string, std::vector<double>> spread;
+  // The same predictions keyed by the set's index k in its material's sample (for a mixing
+  // experiment, the k-th set of each powder), so a failed run cannot misalign the sets of a
+  // block's members (Eq. 1's sample covariance).
+  std::map<std::string, std::map<std::size_t, double>> by_set;
+  auto take_set = [&](std::size_t k, const Sink& one) {
+    for (const auto& [id, values] : one)
+      for (double v : values) {
+        spread[id].push_back(v);
+        by_set[id][k] = v;
+      }
+  };
   std::vector<std::string> notes;
   std::set<std::string> input_done;
   std::map<std::string, std::vector<Ft4Parameters>> input_sets; // the in-tolerance sets sampled
@@ -644,7 +656,8 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     say("u_input of " + name + ": " + std::to_string(sample.points.size()) +
         " in-tolerance parameter sets (acceptance " + fmt_g(100.0 * sample.acceptance_rate, 3) +
         " %)");
-    for (const Eigen::VectorXd& v : sample.points) {
+    for (std::size_t set_k = 0; set_k < sample.points.size(); ++set_k) {
+      const Eigen::VectorXd& v = sample.points[set_k];
       calibration::Parameters p;
       const std::vector<std::string> names = cmp.space.physical_names();
       const std::vector<double> values = cmp.space.physical(v);
@@ -652,8 +665,10 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
         p[names[i]] = values[i];
       Ft4Parameters set = ft4->parameters_for(p);
       set.material = name;
+      Sink one;
       for (const Ft4Condition& cond : m.ft4)
-        if (cond.material == name) predict_ft4(cond, set, {1}, "input_sample", spread);
+        if (cond.material == name) predict_ft4(cond, set, {1}, "input_sample", one);
+      take_set(set_k, one);
       input_sets[name].push_back(std::move(set));
     }
     input_done.insert(name);
@@ -706,7 +721,9 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
           std::map<std::string, Ft4Parameters> drawn;
           for (const experiments::MixingPowder& p : x->powders)
             drawn[p.material] = input_sets.at(p.material)[k];
-          predict_mixing(*kind, *x, described, drawn, {1}, "input_sample", spread);
+          Sink one;
+          predict_mixing(*kind, *x, described, drawn, {1}, "input_sample", one);
+          take_set(k, one);
         }
       }
     }
@@ -729,9 +746,47 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     const auto reps = static_cast<double>(it->second.size());
     x.u_seed = it->second.size() >= 2 ? replica_sd(it->second) * std::sqrt(1.0 + 1.0 / reps) : 0.0;
     x.u_num = u_num * std::abs(x.predicted);
-    if (auto sp = spread.find(ob.id); sp != spread.end() && sp->second.size() >= 2)
-      x.u_input = replica_sd(sp->second);
     all.push_back(x);
+  }
+  // u_input with the sets' predictions (Eq. 1): inside a block, the sets every member with
+  // predictions has (they come from one run per set, so only a failed run leaves one out).
+  {
+    std::map<std::string, std::set<std::size_t>> block_sets;
+    std::set<std::string> opened;
+    for (const Observation& x : all) {
+      const auto it = by_set.find(x.id);
+      if (it == by_set.end() || x.block.empty()) continue;
+      std::set<std::size_t> ks;
+      for (const auto& [k, v] : it->second)
+        ks.insert(k);
+      auto& common = block_sets[x.block];
+      if (opened.insert(x.block).second) {
+        common = ks;
+      } else {
+        std::set<std::size_t> both;
+        std::set_intersection(common.begin(), common.end(), ks.begin(), ks.end(),
+                              std::inserter(both, both.begin()));
+        common = std::move(both);
+      }
+    }
+    for (Observation& x : all) {
+      const auto it = by_set.find(x.id);
+      if (it == by_set.end()) continue;
+      std::vector<double> own, values;
+      for (const auto& [k, v] : it->second)
+        own.push_back(v);
+      if (x.block.empty()) {
+        values = own;
+      } else {
+        for (std::size_t k : block_sets.at(x.block))
+          values.push_back(it->second.at(k));
+      }
+      if (values.size() >= 2)
+        set_input_predictions(x, std::move(values));
+      else if (own.size() >= 2)
+        x.u_input = replica_sd(own); // the block's failed runs share fewer than 2 sets: Eq. 1's
+                                     // full correlation for every member of the block
+    }
   }
   for (const auto& [name, c] : cal)
     if (!input_done.count(name))
@@ -914,6 +969,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
                    {"u_seed", x.u_seed},
                    {"u_input", x.u_input},
                    {"u_num", x.u_num},
+                   {"input_predictions", x.input_predictions},
                    {"role", role_of(spec, x.id) == Role::calibrate ? "calibration" : "held_out"}});
   nlohmann::json run_ids = nlohmann::json::array();
   for (const db::RunId& id : runs)

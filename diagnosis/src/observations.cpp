@@ -8,7 +8,9 @@
 #include <string_view>
 #include <system_error>
 
+#include "demcal/diagnosis/statistics.hpp"
 #include "demcal/util/error.hpp"
+#include "demcal/util/format.hpp"
 
 namespace demcal::diagnosis {
 
@@ -242,7 +244,41 @@ void validate_observations(const std::vector<Observation>& observations) {
     if (!any)
       throw InputError(who + ": every uncertainty component is 0, so its validation uncertainty "
                              "is 0 and no test is defined; give at least u_meas");
+    if (!o.input_predictions.empty()) {
+      for (double v : o.input_predictions)
+        if (!std::isfinite(v)) throw InputError(who + ": an input prediction is not finite");
+      if (o.input_predictions.size() < 2)
+        throw InputError(who + ": 1 input prediction; u_input needs at least 2 parameter sets");
+      const double sd = replica_sd(o.input_predictions);
+      if (!(std::abs(sd - o.u_input) <= 1e-9 * std::max(sd, o.u_input)))
+        throw InputError(who + ": u_input " + fmt_g(o.u_input) +
+                         " is not the sample standard deviation of its input predictions (" +
+                         fmt_g(sd) + ")");
+    }
   }
+  // Inside a block, either every member with u_input > 0 has input predictions of one count (the
+  // sets' sample covariance) or none has (full correlation): a mixture need not be a covariance.
+  std::map<std::string, std::pair<std::size_t, std::size_t>> block_sets; // block -> (count, first)
+  for (std::size_t i = 0; i < observations.size(); ++i) {
+    const Observation& o = observations[i];
+    if (o.block.empty() || (o.u_input == 0.0 && o.input_predictions.empty())) continue;
+    const auto [it, fresh] = block_sets.emplace(o.block, std::pair{o.input_predictions.size(), i});
+    if (!fresh && it->second.first != o.input_predictions.size())
+      throw InputError("observation " + std::to_string(i + 1) + " (\"" + o.id + "\") of block \"" +
+                       o.block + "\" has " + std::to_string(o.input_predictions.size()) +
+                       " input predictions, observation " + std::to_string(it->second.second + 1) +
+                       " (\"" + observations[it->second.second].id + "\") of the same block " +
+                       std::to_string(it->second.first) +
+                       ": give every member with u_input the predictions of the same sets");
+  }
+}
+
+void set_input_predictions(Observation& o, std::vector<double> predictions) {
+  for (double v : predictions)
+    if (!std::isfinite(v))
+      throw InputError("observation \"" + o.id + "\": an input prediction is not finite");
+  o.u_input = replica_sd(predictions);
+  o.input_predictions = std::move(predictions);
 }
 
 std::vector<Group> standard_groups(const std::vector<Observation>& observations,

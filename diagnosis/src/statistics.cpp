@@ -22,6 +22,21 @@ void validate_options(const GapOptions& o) {
     throw InputError("absolute_below must be finite and >= 0, got " + fmt_g(o.absolute_below));
 }
 
+// d_ki of Eq. 1 for every observation (empty without input predictions).
+std::vector<std::vector<double>> input_deviations(const std::vector<Observation>& observations,
+                                                  const GapOptions& options) {
+  std::vector<std::vector<double>> d(observations.size());
+  for (std::size_t i = 0; i < observations.size(); ++i) {
+    const std::vector<double>& p = observations[i].input_predictions;
+    if (p.empty()) continue;
+    const double mean = std::accumulate(p.begin(), p.end(), 0.0) / static_cast<double>(p.size());
+    const double s = error_scale(observations[i], options);
+    for (double v : p)
+      d[i].push_back((v - mean) / s);
+  }
+  return d;
+}
+
 } // namespace
 
 double error_scale(const Observation& o, const GapOptions& options) {
@@ -36,9 +51,11 @@ double relative_error(const Observation& o, const GapOptions& options) {
 Eigen::MatrixXd relative_covariance(const std::vector<Observation>& observations,
                                     const GapOptions& options) {
   const auto n = static_cast<Eigen::Index>(observations.size());
+  const std::vector<std::vector<double>> d = input_deviations(observations, options);
   Eigen::MatrixXd c = Eigen::MatrixXd::Zero(n, n);
   for (Eigen::Index i = 0; i < n; ++i) {
-    const Observation& oi = observations[static_cast<std::size_t>(i)];
+    const auto ui = static_cast<std::size_t>(i);
+    const Observation& oi = observations[ui];
     const double si = error_scale(oi, options);
     // Diagonal: all four components (Eq. 1 with i = j).
     c(i, i) = (oi.u_meas * oi.u_meas + oi.u_seed * oi.u_seed + oi.u_input * oi.u_input +
@@ -46,10 +63,22 @@ Eigen::MatrixXd relative_covariance(const std::vector<Observation>& observations
               (si * si);
     if (oi.block.empty()) continue;
     for (Eigen::Index j = 0; j < i; ++j) {
-      const Observation& oj = observations[static_cast<std::size_t>(j)];
+      const auto uj = static_cast<std::size_t>(j);
+      const Observation& oj = observations[uj];
       if (oj.block != oi.block) continue;
-      const double v =
-          (oi.u_input * oj.u_input + oi.u_num * oj.u_num) / (si * error_scale(oj, options));
+      const double sj = error_scale(oj, options);
+      double input = 0.0;
+      if (!d[ui].empty() && !d[uj].empty()) {
+        DEMCAL_ASSERT(d[ui].size() == d[uj].size(),
+                      "observations of block \"" + oi.block +
+                          "\" with input predictions of different counts (validate first)");
+        for (std::size_t k = 0; k < d[ui].size(); ++k)
+          input += d[ui][k] * d[uj][k];
+        input /= static_cast<double>(d[ui].size() - 1);
+      } else {
+        input = oi.u_input * oj.u_input / (si * sj);
+      }
+      const double v = input + oi.u_num * oj.u_num / (si * sj);
       c(i, j) = v;
       c(j, i) = v;
     }
@@ -62,9 +91,13 @@ GroupGap group_gap(const std::vector<Observation>& observations, const Group& gr
   DEMCAL_ASSERT(!group.members.empty(), "group \"" + group.name + "\" has no members");
   const double n = static_cast<double>(group.members.size());
   double sum_e = 0.0, independent = 0.0, unblocked = 0.0;
-  // Per block, the sums of a_i and b_i over the group's members (Eq. 2); std::map keeps the sum
-  // order fixed.
-  std::map<std::string, std::pair<double, double>> blocks;
+  // Per block, the sums over the group's members of a_i (or of d_ki, per set k) and of b_i
+  // (Eq. 2); std::map keeps the sum order fixed.
+  struct BlockSums {
+    double a = 0.0, b = 0.0;
+    std::vector<double> d; // per set k
+  };
+  std::map<std::string, BlockSums> blocks;
   for (std::size_t m : group.members) {
     DEMCAL_ASSERT(m < observations.size(), "group \"" + group.name + "\" names a missing member");
     const Observation& o = observations[m];
@@ -75,15 +108,33 @@ GroupGap group_gap(const std::vector<Observation>& observations, const Group& gr
     if (o.block.empty()) {
       // A block of its own: its correlated parts add in quadrature like independent ones.
       unblocked += a * a + b * b;
-    } else {
-      auto& [sa, sb] = blocks[o.block];
-      sa += a;
-      sb += b;
+      continue;
     }
+    BlockSums& sums = blocks[o.block];
+    sums.b += b;
+    const std::vector<double>& p = o.input_predictions;
+    if (p.empty()) {
+      sums.a += a;
+      continue;
+    }
+    if (sums.d.empty()) sums.d.assign(p.size(), 0.0);
+    DEMCAL_ASSERT(sums.d.size() == p.size(),
+                  "observations of block \"" + o.block +
+                      "\" with input predictions of different counts (validate first)");
+    const double mean = std::accumulate(p.begin(), p.end(), 0.0) / static_cast<double>(p.size());
+    for (std::size_t k = 0; k < p.size(); ++k)
+      sums.d[k] += (p[k] - mean) / s;
   }
   double correlated = 0.0;
-  for (const auto& [name, sums] : blocks)
-    correlated += sums.first * sums.first + sums.second * sums.second;
+  for (const auto& [name, sums] : blocks) {
+    correlated += sums.a * sums.a + sums.b * sums.b;
+    if (sums.d.size() >= 2) {
+      double ss = 0.0;
+      for (double dk : sums.d)
+        ss += dk * dk;
+      correlated += ss / static_cast<double>(sums.d.size() - 1);
+    }
+  }
   GroupGap g;
   g.group = group.name;
   g.n = group.members.size();

@@ -11,7 +11,7 @@ namespace demcal::diagnosis::testing {
 inline Observation observation(std::string id, double measured, double predicted, double u_meas,
                                double u_seed = 0.0, double u_input = 0.0, double u_num = 0.0,
                                std::string block = "") {
-  return {std::move(id), measured, predicted, u_meas, u_seed, u_input, u_num, std::move(block)};
+  return {std::move(id), measured, predicted, u_meas, u_seed, u_input, u_num, std::move(block), {}};
 }
 
 // Runs `f` and returns the InputError message; fails the test when nothing is thrown.

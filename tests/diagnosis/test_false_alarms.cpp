@@ -57,19 +57,38 @@ std::vector<Observation> truth() {
 
 // One synthetic experiment: D = truth + u_meas N, S = truth + u_seed N + (shared per block)
 // u_input N_in + u_num N_num, so the relative errors have the covariance of Eq. 1 (up to the
-// O(u_meas / D) effect of scaling by the noisy D).
+// O(u_meas / D) effect of scaling by the noisy D). Where the block's members carry input
+// predictions P_ki of K sets, the input error is sum_k (P_ki - mean_k P_ki) N_k / sqrt(K - 1) with
+// N_k shared by the block, whose covariance is Eq. 1's sample covariance A exactly.
 std::vector<Observation> draw(const std::vector<Observation>& t, std::mt19937_64& rng) {
-  std::map<std::string, std::pair<double, double>> block;
+  struct Shared {
+    double zi = 0, zn = 0;
+    std::vector<double> zk;
+  };
+  std::map<std::string, Shared> block;
   for (const Observation& o : t)
     if (!block.count(o.block)) {
-      const double zi = standard_normal(rng);
-      block[o.block] = {zi, standard_normal(rng)};
+      Shared& z = block[o.block];
+      z.zi = standard_normal(rng);
+      z.zn = standard_normal(rng);
+      for (std::size_t k = 0; k < o.input_predictions.size(); ++k)
+        z.zk.push_back(standard_normal(rng));
     }
   std::vector<Observation> out = t;
   for (Observation& o : out) {
-    const auto [zi, zn] = block.at(o.block);
+    const Shared& z = block.at(o.block);
+    double input = o.u_input * z.zi;
+    if (!o.input_predictions.empty()) {
+      const auto k_sets = static_cast<double>(o.input_predictions.size());
+      double mean = 0.0;
+      for (double v : o.input_predictions)
+        mean += v / k_sets;
+      input = 0.0;
+      for (std::size_t k = 0; k < o.input_predictions.size(); ++k)
+        input += (o.input_predictions[k] - mean) * z.zk[k] / std::sqrt(k_sets - 1.0);
+    }
     o.measured += o.u_meas * standard_normal(rng);
-    o.predicted += o.u_seed * standard_normal(rng) + o.u_input * zi + o.u_num * zn;
+    o.predicted += o.u_seed * standard_normal(rng) + input + o.u_num * z.zn;
   }
   return out;
 }
@@ -170,4 +189,67 @@ TEST_CASE("a bias of 4 u_val in one group is flagged there and only there", "[mo
   CHECK(power >= binomial999(0.86, kDraws).lo);
   CHECK(only > 0.95);
   CHECK(clean > 0.95);
+}
+
+TEST_CASE("input errors of mixed sign: the sets' sample covariance keeps z standard normal",
+          "[montecarlo]") {
+  // The truth with input predictions of 5 sets on the mixing block: a set that raises the chroma
+  // of the end points lowers that of the central ones, and the FT4 block's sets move E_T and the
+  // segments together but the bulk density against them.
+  std::vector<Observation> t = truth();
+  const double g[] = {1.2, -0.4, 0.9, -1.5, -0.2};
+  for (Observation& o : t) {
+    const ObservationId id = parse_id(o.id);
+    double sign = 1.0;
+    if (id.kind == Observable::chroma) sign = (id.point >= 3 && id.point <= 6) ? -1.0 : 1.0;
+    if (id.kind == Observable::bulk_density) sign = -1.0;
+    std::vector<double> p;
+    for (double gk : g)
+      p.push_back(o.predicted + sign * o.u_input * gk);
+    set_input_predictions(o, p);
+  }
+  const std::vector<Group> groups = standard_groups(t);
+  std::vector<Observation> rank_one = t; // the same u_input, fully correlated
+  for (Observation& o : rank_one)
+    o.input_predictions.clear();
+  std::mt19937_64 rng(909);
+  GapOptions opt;
+  opt.alpha = kAlpha;
+  int global_alarms = 0;
+  std::vector<double> sum_z(groups.size()), sum_z2(groups.size());
+  std::vector<double> sum_z2_rank_one(groups.size());
+  for (int d = 0; d < kDraws; ++d) {
+    const std::vector<Observation> x = draw(t, rng);
+    const GapSummary s = compute_gap(x, groups, opt);
+    global_alarms += s.significant_global ? 1 : 0;
+    std::vector<Observation> y = x;
+    for (Observation& o : y)
+      o.input_predictions.clear();
+    for (std::size_t k = 0; k < groups.size(); ++k) {
+      sum_z[k] += s.groups[k].z;
+      sum_z2[k] += s.groups[k].z * s.groups[k].z;
+      const double z1 = group_gap(y, groups[k]).z;
+      sum_z2_rank_one[k] += z1 * z1;
+    }
+  }
+  const Interval nominal = binomial999(kAlpha, kDraws);
+  const double rate = static_cast<double>(global_alarms) / kDraws;
+  INFO("global false-alarm rate " << rate);
+  CHECK(rate >= nominal.lo);
+  CHECK(rate <= nominal.hi);
+  for (std::size_t k = 0; k < groups.size(); ++k) {
+    const double mean = sum_z[k] / kDraws, var = sum_z2[k] / kDraws - mean * mean;
+    INFO(groups[k].name << ": mean z " << mean << ", var z " << var);
+    CHECK(std::abs(mean) < 3.9 / std::sqrt(kDraws));
+    CHECK(std::abs(var - 1.0) < 3.9 * std::sqrt(2.0 / kDraws));
+  }
+  // Full correlation adds the central and end points' input errors as if of one sign: a stop's
+  // group of both regions gets a u_val too wide, its z a variance well below 1 (no power).
+  std::size_t stop = groups.size();
+  for (std::size_t k = 0; k < groups.size(); ++k)
+    if (groups[k].name == "mix/dry_P_5_W_6/chroma@60s") stop = k;
+  REQUIRE(stop < groups.size());
+  const double var_rank_one = sum_z2_rank_one[stop] / kDraws;
+  INFO("var z of the 60 s stop's chroma under full correlation: " << var_rank_one);
+  CHECK(var_rank_one < 0.8);
 }

@@ -139,6 +139,72 @@ TEST_CASE("compute_gap reports groups with Holm p-values and a verdict", "[summa
   input_error([&] { compute_gap({}, {}); });
 }
 
+TEST_CASE("input predictions give u_input the sets' sample covariance (Eq. 1)", "[uval]") {
+  // Block X: a and b predicted by 3 sets, b moving against a; c in X without u_input; d alone.
+  std::vector<Observation> obs = {
+      observation("a", 100, 110, 2, 0, 0, 4, "X"), observation("b", -50, -45, 1, 0, 0, 0, "X"),
+      observation("c", 20, 21, 1, 0, 0, 0, "X"), observation("d", 10, 9, 0.5, 0, 0, 0, "")};
+  set_input_predictions(obs[0], {107, 110, 113}); // deviations -3 0 3, sd 3
+  set_input_predictions(obs[1], {-44, -45, -46}); // deviations 1 0 -1, sd 1
+  set_input_predictions(obs[3], {8.5, 9.5});      // deviations -0.5 0.5
+  CHECK(obs[0].u_input == Approx(3.0));
+  CHECK(obs[1].u_input == Approx(1.0));
+  CHECK(obs[3].u_input == Approx(std::sqrt(0.5)));
+  validate_observations(obs);
+
+  const Eigen::MatrixXd c = relative_covariance(obs);
+  CHECK(c(0, 0) == Approx((4 + 9 + 16) / 1e4));
+  CHECK(c(1, 1) == Approx((1 + 1) / 2500.0));
+  // (1/2) ((-3)(1) + 0 + (3)(-1)) / (100 * 50): the sets' covariance, of the opposite sign to
+  // what full correlation (+3 / 5000) would give; u_num of b is 0.
+  CHECK(c(0, 1) == Approx(-3.0 / 5000));
+  CHECK(c(0, 2) == 0.0);
+  CHECK(c(3, 3) == Approx((0.25 + 0.5) / 100));
+
+  // Eq. 2: the per-set sums of d over the members, (1/(K-1)) sum_k (sum_i d_ki)^2.
+  const GroupGap g = group_gap(obs, {"ab", {0, 1}});
+  const double d1 = -0.03 + 0.02, d3 = 0.03 - 0.02;
+  const double input = (d1 * d1 + d3 * d3) / 2;
+  const double independent = 4e-4 + 4e-4, num = 0.04 * 0.04;
+  CHECK(g.u_val == Approx(std::sqrt(independent + input + num) / 2).epsilon(1e-13));
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(4);
+  w(0) = w(1) = 0.5;
+  CHECK(g.u_val == Approx(std::sqrt(w.dot(c * w))).epsilon(1e-13));
+  const GroupGap all = group_gap(obs, {"all", {0, 1, 2, 3}});
+  const Eigen::VectorXd w4 = Eigen::VectorXd::Constant(4, 0.25);
+  CHECK(all.u_val == Approx(std::sqrt(w4.dot(c * w4))).epsilon(1e-13));
+
+  // Deviations of one sign in proportion to u_input: the same C as full correlation.
+  std::vector<Observation> same = obs, full = obs;
+  set_input_predictions(same[1], {-46, -45, -44});
+  full[0].input_predictions.clear();
+  full[1].input_predictions = {};
+  full[1].u_input = 1.0;
+  full[3].input_predictions.clear();
+  CHECK(relative_covariance(same).isApprox(relative_covariance(full), 1e-13));
+  CHECK(group_gap(same, {"ab", {0, 1}}).u_val ==
+        Approx(group_gap(full, {"ab", {0, 1}}).u_val).epsilon(1e-13));
+
+  // Validation: a block mixing sets with full correlation, different counts, a u_input that is
+  // not the predictions' sd, a single prediction.
+  std::vector<Observation> mixed = obs;
+  mixed[2].u_input = 0.5;
+  CHECK(input_error([&] { validate_observations(mixed); }).find("same sets") != std::string::npos);
+  std::vector<Observation> counts = obs;
+  set_input_predictions(counts[1], {-44, -45, -46, -45});
+  CHECK(input_error([&] { validate_observations(counts); }).find("block \"X\"") !=
+        std::string::npos);
+  std::vector<Observation> off = obs;
+  off[0].u_input = 2.0;
+  CHECK(input_error([&] { validate_observations(off); }).find("sample standard deviation") !=
+        std::string::npos);
+  std::vector<Observation> one = obs;
+  one[3].input_predictions = {9.0};
+  input_error([&] { validate_observations(one); });
+  Observation bad = obs[0];
+  input_error([&] { set_input_predictions(bad, {1.0, std::nan("")}); });
+}
+
 TEST_CASE("replica and measurement uncertainties", "[components]") {
   const std::vector<double> v = {2, 4, 4, 4, 5, 5, 7, 9}; // mean 5, sum of squares 32
   CHECK(replica_sd(v) == Approx(std::sqrt(32.0 / 7)));

@@ -32,7 +32,16 @@ struct Observation {
   double u_input = 0;   // spread of S over the parameter sets that fit the calibration equally well
   double u_num = 0;     // discretisation error of the fidelity preset
   std::string block;    // correlation block (one experiment); empty: a block of its own
+  /// S by each of the K >= 2 in-tolerance parameter sets behind u_input (set_input_predictions),
+  /// the same sets in the same order for every member of the block, so that u_input correlates
+  /// inside the block as the sets' predictions do (statistics.hpp, Eq. 1). Empty: u_input is
+  /// fully correlated inside the block.
+  std::vector<double> input_predictions;
 };
+
+/// Sets o.input_predictions and o.u_input, their sample standard deviation. At least 2 values,
+/// all finite (InputError otherwise).
+void set_input_predictions(Observation& o, std::vector<double> predictions);
 
 /// A named set of observations (indices into the observation vector, ascending). Groups may
 /// overlap: one chroma reading is in its stop's group and in its region's group.
@@ -77,8 +86,10 @@ std::string fill_level_id(const std::string& experiment);
 inline const std::vector<int> kCentralPoints = {3, 4, 5, 6};
 
 /// Checks what the statistics rely on: ids non-empty and unique, D and S finite, every component
-/// finite and >= 0, and at least one of them > 0 (otherwise u_val is 0 and z undefined).
-/// InputError naming the observation.
+/// finite and >= 0, and at least one of them > 0 (otherwise u_val is 0 and z undefined); input
+/// predictions, where given, at least 2, finite, with u_input their sample standard deviation, and
+/// inside a block given for every member with u_input > 0 and of one count (else the covariance of
+/// Eq. 1 need not be positive semi-definite). InputError naming the observation.
 void validate_observations(const std::vector<Observation>& observations);
 
 /// The groups the diagnosis reports, built from the ids (all of which must parse):

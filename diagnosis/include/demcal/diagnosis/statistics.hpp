@@ -6,14 +6,20 @@
 // an absolute error, where |D_i| <= GapOptions::absolute_below, by default only D_i = 0), so groups
 // of different units compare. Its uncertainty components scale the same way, u / s_i. The
 // independent parts (u_meas, u_seed) are uncorrelated between observations; u_input and u_num are
-// fully correlated inside a block and independent across blocks and of each other, so
-//   C = diag((u_meas^2 + u_seed^2) / s^2) + sum_blocks (a a^T + b b^T) restricted to the block,
-//   a_i = u_input,i / s_i,  b_i = u_num,i / s_i.                                       (Eq. 1)
+// correlated inside a block (one experiment: one run per parameter set and seed) and independent
+// across blocks and of each other, so
+//   C = diag((u_meas^2 + u_seed^2) / s^2) + sum_blocks (A + b b^T) restricted to the block,
+//   b_i = u_num,i / s_i (the preset's error, of one sign over an experiment),
+//   A_ij = (1/(K-1)) sum_k d_ki d_kj,  d_ki = (P_ki - mean_k P_ki) / s_i,              (Eq. 1)
+// the sample covariance of the predictions P_ki of the K in-tolerance parameter sets behind u_input
+// (Observation::input_predictions): a set that raises E_T may lower a chroma, so their input errors
+// need not share a sign. Without input predictions A_ij = a_i a_j, a_i = u_input,i / s_i: full
+// correlation. A_ii = a_i^2 either way (u_input is the sets' sample standard deviation).
 // A group's gap is the mean relative error over its n members, and its validation uncertainty
 // u_val^2 = w^T C w with w_i = 1/n on the members:
-//   u_val^2 = (1/n^2) sum_i (u_meas,i^2 + u_seed,i^2) / s_i^2
-//           + sum_blocks ((1/n) sum_{i in block} a_i)^2 + sum_blocks ((1/n) sum_{i in block} b_i)^2
-//                                                                                     (Eq. 2)
+//   u_val^2 = (1/n^2) [ sum_i (u_meas,i^2 + u_seed,i^2) / s_i^2
+//           + sum_blocks (1/(K-1)) sum_k (sum_{i in block} d_ki)^2   (or (sum_{i in block} a_i)^2)
+//           + sum_blocks (sum_{i in block} b_i)^2 ]                                      (Eq. 2)
 // z = gap / u_val, p = 2 (1 - Phi(|z|)), Holm-adjusted over the reported groups. The global test
 // counts every observation once: chi2 = e^T C^-1 e with N degrees of freedom (Eq. 3).
 #include <Eigen/Core>
@@ -79,7 +85,7 @@ GroupGap group_gap(const std::vector<Observation>& observations, const Group& gr
 
 /// The global chi-square test (Eq. 3) over all observations, by an LDLT factorisation of C.
 /// InvariantError when C is singular (observations of one block with no independent uncertainty
-/// and proportional u_input and u_num).
+/// whose input and numerical errors span fewer directions than there are observations).
 GlobalTest global_test(const std::vector<Observation>& observations,
                        const GapOptions& options = {});
 
