@@ -90,21 +90,29 @@ int main(int argc, char** argv) {
       {"time_step", {{"dt", 1e-5}}},
       {"neighbor", {{"skin", 0.0006}}},
       {"duration", 0.0}};
-  Scenario sc = parse_scenario(j, "bench_scale");
+  // The setup is built afresh for each thread count and moved into the engine, so that the
+  // process holds no copy of the input beside the engine's state: the peak is the engine's.
   long placed = 0;
-  for (long k = 0; k < nz && placed < n; ++k)
-    for (long jy = 0; jy < nx && placed < n; ++jy)
-      for (long i = 0; i < nx && placed < n; ++i, ++placed)
-        sc.setup.particles.add(placed + 1,
-                               {(static_cast<double>(i) + 0.5) * a,
-                                (static_cast<double>(jy) + 0.5) * a,
-                                (static_cast<double>(k) + 0.5) * a},
-                               {}, {}, r, 2500.0, 0);
-  std::printf("bed: %ld spheres, %ld x %ld x %ld lattice, spacing %.6g m\n", placed, nx, nx, nz, a);
+  auto lattice = [&] {
+    Scenario sc = parse_scenario(j, "bench_scale");
+    placed = 0;
+    for (long k = 0; k < nz && placed < n; ++k)
+      for (long jy = 0; jy < nx && placed < n; ++jy)
+        for (long i = 0; i < nx && placed < n; ++i, ++placed)
+          sc.setup.particles.add(placed + 1,
+                                 {(static_cast<double>(i) + 0.5) * a,
+                                  (static_cast<double>(jy) + 0.5) * a,
+                                  (static_cast<double>(k) + 0.5) * a},
+                                 {}, {}, r, 2500.0, 0);
+    return std::move(sc.setup);
+  };
   for (int t : threads) {
-    SimulationSetup st = sc.setup;
+    SimulationSetup st = lattice();
+    if (t == threads.front())
+      std::printf("bed: %ld spheres, %ld x %ld x %ld lattice, spacing %.6g m\n", placed, nx, nx, nz,
+                  a);
     st.threads = t;
-    Simulation sim(st);
+    Simulation sim(std::move(st));
     sim.run(20 * sim.dt()); // the first neighbour build and contact histories
     const auto t0 = std::chrono::steady_clock::now();
     const RunSummary s = sim.run(static_cast<double>(timed) * sim.dt());

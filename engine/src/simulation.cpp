@@ -160,12 +160,14 @@ KernelInputs kernel_inputs(const SimulationSetup& st) {
   return in;
 }
 
+/// The time-step check of `s`'s particles, walls and meshes (the setup's, moved into the engine
+/// state) under the setup's time step, materials, domain and gravity.
 TimeStepReport make_time_step_report(const SimulationSetup& st, const ForceKernel& kernel,
                                      const EngineState& s) {
   TimeStepReport r;
   r.dt = st.time_step.dt;
   r.rayleigh_time = std::numeric_limits<double>::infinity();
-  const Particles& p = st.particles;
+  const Particles& p = s.p;
   for (std::size_t i = 0; i < p.size(); ++i) {
     const Material& m = st.materials[static_cast<std::size_t>(p.material[i])];
     r.rayleigh_time = std::min(r.rayleigh_time,
@@ -180,7 +182,7 @@ TimeStepReport make_time_step_report(const SimulationSetup& st, const ForceKerne
     const double g = norm(st.gravity);
     const double fall =
         g > 0.0 ? std::sqrt(2.0 * g * std::abs(dot(span, st.gravity * (1.0 / g)))) : 0.0;
-    v = std::max({2.0 * vp, vp + max_wall_speed(st.walls, st.meshes, st.domain), fall, 1e-3});
+    v = std::max({2.0 * vp, vp + max_wall_speed(s.walls, s.meshes, st.domain), fall, 1e-3});
   }
   r.reference_speed = v;
   r.contact_time =
@@ -300,9 +302,9 @@ TimeStepReport Simulation::check_time_step(const SimulationSetup& given) {
   build_bodies(setup, bodies);
   auto kernel = make_force_kernel(kernel_inputs(setup));
   EngineState s;
-  s.p = setup.particles;
-  s.walls = setup.walls;
-  s.meshes = setup.meshes;
+  s.p = std::move(setup.particles);
+  s.walls = std::move(setup.walls);
+  s.meshes = std::move(setup.meshes);
   return make_time_step_report(setup, *kernel, s);
 }
 
@@ -317,17 +319,9 @@ Simulation::Simulation(SimulationSetup st) : impl_(std::make_unique<Impl>()) {
   m.s.materials = st.materials;
   m.s.gravity = st.gravity;
   m.s.dt = st.time_step.dt;
-  {
-    SimulationSetup view;
-    view.materials = st.materials;
-    view.particles = m.s.p;
-    view.walls = m.s.walls;
-    view.meshes = m.s.meshes;
-    view.domain = st.domain;
-    view.gravity = st.gravity;
-    view.time_step = st.time_step;
-    m.ts_report = make_time_step_report(view, *m.kernel, m.s);
-  }
+  // st's particles, walls and meshes are in m.s now: the report reads them there, with no copy
+  // (a copy of the particles would be the construction's peak memory).
+  m.ts_report = make_time_step_report(st, *m.kernel, m.s);
   if (!m.ts_report.ok && !st.time_step.force) throw InputError(m.ts_report.problem);
   m.domain = st.domain;
   m.ts_opt = st.time_step;
