@@ -1048,29 +1048,33 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     experiments::save_parameters(shifted(c, model_shifts), file);
     model_files[name] = file;
   }
-  r.diagnosis = {
-      {"model",
-       {{"effects", experiments::to_json(diagnosed)},
-        {"effects_file", effects_out},
-        {"parameters", model_files}}},
-      {"verdict", verdict},
-      {"effects_named", named},
-      {"ranking", ranking},
-      {"part2", part2},
-      {"identifiability", ident ? to_json(*ident) : nlohmann::json(nullptr)},
-      {"groups", groups},
-      {"runs", run_ids},
-      {"global", {{"chi2", gap.chi2}, {"dof", gap.dof}, {"p", gap.p_global}, {"alpha", gap.alpha}}},
-      {"calibration_data", to_json(on_calibration)},
-      {"calibrations", calibrations},
-      {"observations", obs},
-      {"holdout", o.holdout.empty() ? "default" : o.holdout},
-      {"fidelity", o.fidelity},
-      {"replicas", o.replicas},
-      {"u_num_relative", u_num},
-      {"notes", notes},
-      {"provenance", provenance},
-      {"wall_time_s", r.wall_time}};
+  r.diagnosis = {{"model",
+                  {{"effects", experiments::to_json(diagnosed)},
+                   {"effects_file", effects_out},
+                   {"parameters", model_files}}},
+                 {"verdict", verdict},
+                 {"effects_named", named},
+                 {"ranking", ranking},
+                 {"part2", part2},
+                 {"identifiability", ident ? to_json(*ident) : nlohmann::json(nullptr)},
+                 {"groups", groups},
+                 {"runs", run_ids},
+                 {"global",
+                  {{"chi2", gap.chi2},
+                   {"dof", gap.dof},
+                   {"p", gap.p_global},
+                   {"alpha", gap.alpha},
+                   {"blocks", to_json(gap).at("blocks")}}},
+                 {"calibration_data", to_json(on_calibration)},
+                 {"calibrations", calibrations},
+                 {"observations", obs},
+                 {"holdout", o.holdout.empty() ? "default" : o.holdout},
+                 {"fidelity", o.fidelity},
+                 {"replicas", o.replicas},
+                 {"u_num_relative", u_num},
+                 {"notes", notes},
+                 {"provenance", provenance},
+                 {"wall_time_s", r.wall_time}};
 
   std::ostringstream md;
   md << "# Diagnosis of " << o.data << "\n\n"
@@ -1090,6 +1094,14 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     md << "| " << g.group << " | " << g.n << " | " << fmt_g(100.0 * g.gap, 3) << " % | "
        << fmt_g(100.0 * g.u_val, 3) << " % | " << fmt_g(g.z, 3) << " | " << fmt_g(g.p_holm, 3)
        << " | " << (g.significant ? "yes" : "no") << " |\n";
+  md << "\n## The global test by experiment\n\n"
+     << "chi2 is the sum of each experiment's own (Eq. 4: the blocks are independent), so a "
+        "significant global test without a significant group has its gap where a block's is "
+        "large: a pattern inside one experiment that the group means average out.\n\n"
+     << "| block | observations | chi2 | p | p (Holm) | significant |\n|---|---|---|---|---|---|\n";
+  for (const BlockTest& b : gap.blocks)
+    md << "| " << b.block << " | " << b.dof << " | " << fmt_g(b.chi2, 4) << " | " << fmt_g(b.p, 3)
+       << " | " << fmt_g(b.p_holm, 3) << " | " << (b.significant ? "yes" : "no") << " |\n";
   if (search) {
     md << "\n## Part 2: candidate effects\n\n";
     if (!search->screening.empty()) {
@@ -1250,6 +1262,14 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
                       (search && !search->verdict.remaining.empty()
                            ? "; remaining: " + join(search->verdict.remaining)
                            : std::string()));
+  {
+    std::vector<std::string> loud;
+    for (const BlockTest& b : gap.blocks)
+      if (b.significant)
+        loud.push_back(b.block + " (chi2 " + fmt_g(b.chi2, 4) + " on " + std::to_string(b.dof) +
+                       ", p = " + fmt_g(b.p, 3) + ")");
+    if (!loud.empty()) r.summary.push_back("significant by experiment (Eq. 4): " + join(loud));
+  }
   for (const GroupGap& g : gap.groups)
     r.summary.push_back(g.group + ": gap " + fmt_g(100.0 * g.gap, 3) + " %, u_val " +
                         fmt_g(100.0 * g.u_val, 3) + " %, z " + fmt_g(g.z, 3) +

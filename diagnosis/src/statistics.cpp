@@ -168,6 +168,35 @@ GlobalTest global_test(const std::vector<Observation>& observations, const GapOp
   t.chi2 = e.dot(ldlt.solve(e));
   t.dof = static_cast<int>(observations.size());
   t.p = chi2_survival(t.chi2, static_cast<double>(t.dof));
+  // Eq. 4: each block's rows of C and e, factorised alone (a principal submatrix of a positive
+  // definite C is positive definite).
+  std::vector<std::string> names;
+  std::map<std::string, std::vector<Eigen::Index>> rows;
+  for (Eigen::Index i = 0; i < e.size(); ++i) {
+    const Observation& o = observations[static_cast<std::size_t>(i)];
+    const std::string name = o.block.empty() ? o.id : o.block;
+    auto [it, fresh] = rows.try_emplace(name);
+    if (fresh) names.push_back(name);
+    it->second.push_back(i);
+  }
+  for (const std::string& name : names) {
+    const std::vector<Eigen::Index>& r = rows.at(name);
+    const auto nb = static_cast<Eigen::Index>(r.size());
+    Eigen::MatrixXd cb(nb, nb);
+    Eigen::VectorXd eb(nb);
+    for (Eigen::Index a = 0; a < nb; ++a) {
+      eb(a) = e(r[static_cast<std::size_t>(a)]);
+      for (Eigen::Index b = 0; b < nb; ++b)
+        cb(a, b) = c(r[static_cast<std::size_t>(a)], r[static_cast<std::size_t>(b)]);
+    }
+    BlockTest bt;
+    bt.block = name;
+    bt.chi2 = eb.dot(Eigen::LDLT<Eigen::MatrixXd>(cb).solve(eb));
+    bt.dof = static_cast<int>(nb);
+    bt.p = chi2_survival(bt.chi2, static_cast<double>(bt.dof));
+    bt.p_holm = bt.p;
+    t.blocks.push_back(std::move(bt));
+  }
   return t;
 }
 
@@ -211,6 +240,15 @@ GapSummary compute_gap(const std::vector<Observation>& observations,
     s.groups[i].p_holm = adjusted[i];
     s.groups[i].significant = adjusted[i] < options.alpha;
   }
+  s.blocks = t.blocks;
+  std::vector<double> pb;
+  for (const BlockTest& b : s.blocks)
+    pb.push_back(b.p);
+  const std::vector<double> block_adjusted = holm_adjust(pb);
+  for (std::size_t i = 0; i < s.blocks.size(); ++i) {
+    s.blocks[i].p_holm = block_adjusted[i];
+    s.blocks[i].significant = block_adjusted[i] < options.alpha;
+  }
   s.verdict = s.significant_global ? "not_explained" : "no_significant_gap";
   return s;
 }
@@ -220,17 +258,26 @@ nlohmann::json to_json(const GroupGap& g) {
           {"z", g.z},         {"p", g.p}, {"p_holm", g.p_holm}, {"significant", g.significant}};
 }
 
+nlohmann::json to_json(const BlockTest& b) {
+  return {{"block", b.block}, {"chi2", b.chi2},     {"dof", b.dof},
+          {"p", b.p},         {"p_holm", b.p_holm}, {"significant", b.significant}};
+}
+
 nlohmann::json to_json(const GapSummary& s) {
   nlohmann::json groups = nlohmann::json::array();
   for (const GroupGap& g : s.groups)
     groups.push_back(to_json(g));
+  nlohmann::json blocks = nlohmann::json::array();
+  for (const BlockTest& b : s.blocks)
+    blocks.push_back(to_json(b));
   return {{"alpha", s.alpha},
           {"chi2", s.chi2},
           {"dof", s.dof},
           {"p_global", s.p_global},
           {"significant_global", s.significant_global},
           {"verdict", s.verdict},
-          {"groups", groups}};
+          {"groups", groups},
+          {"blocks", blocks}};
 }
 
 double replica_sd(const std::vector<double>& values) {

@@ -110,11 +110,15 @@ TEST_CASE("a model that matches within noise alarms at the nominal rate", "[mont
   std::mt19937_64 rng(20240611);
   GapOptions opt;
   opt.alpha = kAlpha;
-  int global_alarms = 0, any_group_alarm = 0;
+  int global_alarms = 0, any_group_alarm = 0, any_block_alarm = 0;
   std::vector<double> sum_z(groups.size()), sum_z2(groups.size());
   for (int d = 0; d < kDraws; ++d) {
     const GapSummary s = compute_gap(draw(t, rng), groups, opt);
     global_alarms += s.significant_global ? 1 : 0;
+    bool any_block = false;
+    for (const BlockTest& b : s.blocks)
+      any_block = any_block || b.significant;
+    any_block_alarm += any_block ? 1 : 0;
     bool any = false;
     for (std::size_t g = 0; g < groups.size(); ++g) {
       sum_z[g] += s.groups[g].z;
@@ -133,6 +137,11 @@ TEST_CASE("a model that matches within noise alarms at the nominal rate", "[mont
   const double family = static_cast<double>(any_group_alarm) / kDraws;
   INFO("family-wise group alarm rate " << family);
   CHECK(family <= nominal.hi);
+  // The blocks' chi2 (Eq. 4), Holm-adjusted over the 2 blocks: family-wise at most alpha.
+  const double blocks = static_cast<double>(any_block_alarm) / kDraws;
+  INFO("family-wise block alarm rate " << blocks);
+  CHECK(blocks <= nominal.hi);
+  CHECK(blocks >= binomial999(0.5 * kAlpha, kDraws).lo);
   // Every group's z is standard normal: u_val (Eq. 2) accounts for the block correlations. The
   // 99.9 % bounds are Bonferroni-split over the groups (z 3.9): mean +- 3.9 / sqrt(n), variance
   // +- 3.9 sqrt(2 / n).

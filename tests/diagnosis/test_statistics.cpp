@@ -82,6 +82,16 @@ TEST_CASE("the global test counts each observation once with the full covariance
   CHECK(t.chi2 == Approx(expected).epsilon(1e-12));
   CHECK(t.dof == 4);
   CHECK(t.p == Approx(chi2_survival(expected, 4)).epsilon(1e-12));
+  // Eq. 4: the blocks in the order of their first observations, an unblocked one under its id.
+  REQUIRE(t.blocks.size() == 3);
+  CHECK(t.blocks[0].block == "X");
+  CHECK(t.blocks[0].dof == 2);
+  CHECK(t.blocks[0].chi2 == Approx(x).epsilon(1e-12));
+  CHECK(t.blocks[1].block == "c");
+  CHECK(t.blocks[1].chi2 == Approx(0.09 / 0.05).epsilon(1e-12));
+  CHECK(t.blocks[2].block == "Y");
+  CHECK(t.blocks[2].p == Approx(chi2_survival(0.01 / 2.9e-3, 1)).epsilon(1e-12));
+  CHECK(t.blocks[0].chi2 + t.blocks[1].chi2 + t.blocks[2].chi2 == Approx(t.chi2).epsilon(1e-12));
 
   // Proportional u_input and no independent part: C is singular.
   const std::vector<Observation> singular = {observation("s1", 1, 1.1, 0, 0, 0.1, 0, "Z"),
@@ -122,8 +132,23 @@ TEST_CASE("compute_gap reports groups with Holm p-values and a verdict", "[summa
   CHECK(loud.groups[0].p_holm == holm[0]);
   CHECK(loud.groups[1].p_holm == holm[1]);
 
+  // Every observation is its own block here: the 4 shifted ones are significant after Holm.
+  REQUIRE(loud.blocks.size() == 8);
+  CHECK(loud.blocks[0].block == "small0");
+  CHECK(loud.blocks[0].chi2 == Approx(9.0)); // (15 % / 5 %)^2
+  std::vector<double> pb;
+  for (const BlockTest& b : loud.blocks)
+    pb.push_back(b.p);
+  const std::vector<double> holm_blocks = holm_adjust(pb);
+  for (std::size_t b = 0; b < loud.blocks.size(); ++b) {
+    CHECK(loud.blocks[b].p_holm == holm_blocks[b]);
+    CHECK(loud.blocks[b].significant == (b < 4));
+  }
+
   const nlohmann::json j = to_json(loud);
   CHECK(j.at("verdict") == "not_explained");
+  CHECK(j.at("blocks").size() == 8);
+  CHECK(j.at("blocks").at(0).at("block") == "small0");
   CHECK(j.at("dof") == 8);
   std::set<std::string> keys;
   for (const auto& [k, v] : j.at("groups").at(0).items())
