@@ -752,16 +752,16 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   // predictions has (they come from one run per set, so only a failed run leaves one out).
   {
     std::map<std::string, std::set<std::size_t>> block_sets;
-    std::set<std::string> opened;
     for (const Observation& x : all) {
       const auto it = by_set.find(x.id);
       if (it == by_set.end() || x.block.empty()) continue;
       std::set<std::size_t> ks;
       for (const auto& [k, v] : it->second)
         ks.insert(k);
-      auto& common = block_sets[x.block];
-      if (opened.insert(x.block).second) {
-        common = ks;
+      auto [entry, first] = block_sets.try_emplace(x.block);
+      std::set<std::size_t>& common = entry->second;
+      if (first) {
+        common = std::move(ks);
       } else {
         std::set<std::size_t> both;
         std::set_intersection(common.begin(), common.end(), ks.begin(), ks.end(),
@@ -1048,6 +1048,9 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     experiments::save_parameters(shifted(c, model_shifts), file);
     model_files[name] = file;
   }
+  nlohmann::json blocks_json = nlohmann::json::array();
+  for (const BlockTest& b : gap.blocks)
+    blocks_json.push_back(to_json(b));
   r.diagnosis = {{"model",
                   {{"effects", experiments::to_json(diagnosed)},
                    {"effects_file", effects_out},
@@ -1064,7 +1067,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
                    {"dof", gap.dof},
                    {"p", gap.p_global},
                    {"alpha", gap.alpha},
-                   {"blocks", to_json(gap).at("blocks")}}},
+                   {"blocks", blocks_json}}},
                  {"calibration_data", to_json(on_calibration)},
                  {"calibrations", calibrations},
                  {"observations", obs},
