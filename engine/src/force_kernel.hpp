@@ -96,8 +96,8 @@ public:
   }
 
   void remap(const NeighborList& old_list, const NeighborList& new_list,
-             const std::vector<std::uint32_t>& order, std::size_t n_walls,
-             std::size_t n_meshes) override {
+             const WallNearList& old_walls, const WallNearList& new_walls,
+             const std::vector<std::uint32_t>& order, std::size_t n_meshes) override {
     const std::size_t n = order.size();
     // Spheres may have been removed (Simulation::remove_bodies): the old count can exceed n.
     const std::size_t n_old = old_list.offset.empty() ? 0 : old_list.offset.size() - 1;
@@ -134,7 +134,7 @@ public:
       }
       v.swap(fresh);
     };
-    // Per-sphere slots (walls x spheres x per): the kept spheres carry theirs to the new slots.
+    // Per-sphere slots (meshes x spheres x per): the kept spheres carry theirs to the new slots.
     auto carry_spheres = [&](auto& v, std::size_t groups, std::size_t per, bool keep) {
       std::remove_reference_t<decltype(v)> fresh(keep ? groups * n * per : 0);
       if (keep && !v.empty() && v.size() == groups * n_old * per)
@@ -147,17 +147,31 @@ public:
     for_each_law([&]<class Law>() {
       LawState<Law>& ls = of<Law>();
       carry_pairs(ls.ph, ls.pairs);
-      carry_spheres(ls.wh, n_walls, 1, ls.walls);
       carry_spheres(ls.mh, n_meshes, kMeshSlots, ls.walls);
     });
     if (budget_) {
       carry_pairs(pb_, true);
       carry_pairs(pb_open_, true);
-      carry_spheres(wb_, n_walls, 1, true);
-      carry_spheres(wb_open_, n_walls, 1, true);
       carry_spheres(mb_, n_meshes, kMeshSlots, true);
     }
+    carry_walls(old_walls, new_walls, order);
     partition_dirty_ = true;
+  }
+
+  void remap_walls(const WallNearList& old_walls, const WallNearList& new_walls) override {
+    const std::size_t n = new_walls.start.empty() ? 0 : new_walls.start.size() - 1;
+    std::vector<std::uint32_t> same(n);
+    for (std::size_t a = 0; a < n; ++a)
+      same[a] = static_cast<std::uint32_t>(a);
+    carry_walls(old_walls, new_walls, same);
+  }
+
+  std::size_t wall_slots() const override {
+    std::size_t slots = 0;
+    for_each_law([&]<class Law>() {
+      if (of<Law>().walls) slots = of<Law>().wh.size();
+    });
+    return slots;
   }
 
   StoredEnergy stored_energy(const EngineState& s) const override {
@@ -190,11 +204,14 @@ public:
       for_each_law([&]<class Law>() {
         const LawState<Law>& ls = of<Law>();
         if (!ls.walls) return;
-        for (const std::uint32_t w : ls.wall_list[mi]) {
+        const WallNearList& near = s.wall_near;
+        for (std::uint32_t slot = near.start[i]; slot < near.start[i + 1]; ++slot) {
+          const std::uint32_t w = near.walls[slot];
+          if (!std::binary_search(ls.wall_list[mi].begin(), ls.wall_list[mi].end(), w)) continue;
           const WallContact wc = s.walls[w].closest(p.x[i], p.r[i]);
           if (!(wc.delta > 0.0)) continue;
           add.template operator()<Law>(ls.wp[mi * nm_ + wall_material(s.walls[w])], wc.delta,
-                                       p.r[i], ls.wh[w * n + i]);
+                                       p.r[i], ls.wh[slot]);
         }
         for (const std::uint32_t q : ls.mesh_list[mi]) {
           const MeshWall& mw = s.meshes[q];
@@ -317,12 +334,14 @@ private:
     std::vector<typename Law::Params> pp, wp; // materials x materials
     bool pairs = false, walls = false;        // the law serves some particle pair / wall contact
     std::vector<H> ph;                        // aligned with the neighbour list
-    std::vector<H> wh;                        // walls x spheres
+    std::vector<H> wh;                        // aligned with EngineState::wall_near.walls
     std::vector<MeshSlot> mh;                 // meshes x spheres x kMeshSlots
     // Its pairs when several laws share the particle pairs: CSR over rows, in list order.
     std::vector<std::uint32_t> rows, row_start, ks;
-    // Per particle material, the walls and the meshes whose contacts use this law (ascending).
+    // Per particle material, the walls and the meshes whose contacts use this law (ascending),
+    // and the walls as a materials x walls table (1: this law's), for the near-wall loop.
     std::vector<std::vector<std::uint32_t>> wall_list, mesh_list;
+    std::vector<std::uint8_t> wall_served;
   };
 
   /// Sphere i's values that the pair body reads once per row.
@@ -382,6 +401,46 @@ private:
     }
   }
 
+  /// The wall histories (and budget slots) of the kept spheres, from their entries in old_walls
+  /// to theirs in new_walls (both ascending per sphere: a merge); order[new] = old. A wall near
+  /// the sphere before and after keeps its history; one newly near starts empty. A wall that is
+  /// no longer near cannot be in contact: the sphere is within skin/2 of where the new list was
+  /// built, and a touching wall is within r of it.
+  void carry_walls(const WallNearList& old_walls, const WallNearList& new_walls,
+                   const std::vector<std::uint32_t>& order) {
+    const std::size_t n = order.size();
+    DEMCAL_ASSERT(new_walls.start.size() == n + 1, "wall near list of another sphere count");
+    const std::size_t n_old = old_walls.start.empty() ? 0 : old_walls.start.size() - 1;
+    // from[e]: the old entry of new entry e + 1, or 0 where the wall is newly near.
+    std::vector<std::uint32_t> from(new_walls.walls.size(), 0);
+    if (n_old > 0) {
+#pragma omp parallel for schedule(static) if (n >= kParallelMin)
+      for (std::size_t a = 0; a < n; ++a) {
+        const std::uint32_t oa = order[a];
+        if (oa >= n_old) continue;
+        std::uint32_t o = old_walls.start[oa];
+        const std::uint32_t o_end = old_walls.start[oa + 1];
+        for (std::uint32_t e = new_walls.start[a]; e < new_walls.start[a + 1]; ++e) {
+          while (o < o_end && old_walls.walls[o] < new_walls.walls[e])
+            ++o;
+          if (o < o_end && old_walls.walls[o] == new_walls.walls[e]) from[e] = o + 1;
+        }
+      }
+    }
+    auto carry = [&](auto& v, bool keep) {
+      std::remove_reference_t<decltype(v)> fresh(keep ? from.size() : 0);
+      if (keep && v.size() == old_walls.walls.size())
+        for (std::size_t e = 0; e < from.size(); ++e)
+          if (from[e] > 0) fresh[e] = v[from[e] - 1];
+      v.swap(fresh);
+    };
+    for_each_law([&]<class Law>() { carry(of<Law>().wh, of<Law>().walls); });
+    if (budget_) {
+      carry(wb_, true);
+      carry(wb_open_, true);
+    }
+  }
+
   /// Per-run and per-rebuild bookkeeping before a force evaluation: the walls per law (once), the
   /// split of the pairs per law (after each rebuild or checkpoint load, several laws only).
   void prepare(const EngineState& s) {
@@ -390,10 +449,13 @@ private:
         LawState<Law>& ls = of<Law>();
         ls.wall_list.assign(nm_, {});
         ls.mesh_list.assign(nm_, {});
+        ls.wall_served.assign(nm_ * s.walls.size(), 0);
         for (std::size_t a = 0; a < nm_; ++a) {
           for (std::size_t w = 0; w < s.walls.size(); ++w)
-            if (wall_law_[a * nm_ + wall_material(s.walls[w])] == index_of<Law>())
+            if (wall_law_[a * nm_ + wall_material(s.walls[w])] == index_of<Law>()) {
               ls.wall_list[a].push_back(static_cast<std::uint32_t>(w));
+              ls.wall_served[a * s.walls.size() + w] = 1;
+            }
           for (std::size_t q = 0; q < s.meshes.size(); ++q)
             if (wall_law_[a * nm_ + wall_material(s.meshes[q])] == index_of<Law>())
               ls.mesh_list[a].push_back(static_cast<std::uint32_t>(q));
@@ -425,6 +487,14 @@ private:
     }
     partition_dirty_ = false;
     if (budget_) row_budget_.resize(s.p.size());
+    DEMCAL_ASSERT(s.wall_near.start.size() == s.p.size() + 1,
+                  "the wall near list was not built for these spheres");
+    for_each_law([&]<class Law>() {
+      DEMCAL_ASSERT(!of<Law>().walls || of<Law>().wh.size() == s.wall_near.walls.size(),
+                    "wall histories not aligned with the wall near list");
+    });
+    DEMCAL_ASSERT(!budget_ || wb_.size() == s.wall_near.walls.size(),
+                  "wall budget slots not aligned with the wall near list");
   }
 
   template <bool B> void run(EngineState& s) {
@@ -642,17 +712,22 @@ private:
         auto walls_of = [&]<class Law>() {
           LawState<Law>& ls = of<Law>();
           typename Law::History* wh = ls.wh.data();
-          auto one = [&](const std::size_t w) {
+          // The sphere's near walls (ascending, as the law's wall list is): with one wall law for
+          // the run it serves them all; otherwise the law's own are those of its served table.
+          const WallNearList& near = s.wall_near;
+          for (std::uint32_t e = near.start[i]; e < near.start[i + 1]; ++e) {
+            const std::size_t w = near.walls[e];
+            if constexpr (sizeof...(Ws) != 1)
+              if (!ls.wall_served[mat * nw + w]) continue;
             const Wall& wall = s.walls[w];
-            typename Law::History& h = wh[w * n + i];
+            typename Law::History& h = wh[e];
             BudgetSlot* bs = nullptr;
             [[maybe_unused]] std::uint8_t* open = nullptr;
             if constexpr (B) {
-              bs = wb_.data() + w * n + i;
-              open = wb_open_.data() + w * n + i;
+              bs = wb_.data() + e;
+              open = wb_open_.data() + e;
             }
-            const WallContact wc =
-                s.wall_near[w * n + i] ? wall.closest(p.x[i], ri) : WallContact{0.0, {}, {}};
+            const WallContact wc = wall.closest(p.x[i], ri);
             if (!(wc.delta > 0.0)) {
               h = typename Law::History{};
               if constexpr (B) {
@@ -662,14 +737,13 @@ private:
                   *open = 0;
                 }
               }
-              return;
+              continue;
             }
             contact.template operator()<Law>(
                 wc.delta, wc.n, wc.point, wall.surface_velocity(wc.point), wall.angular_velocity(),
                 wall.material, wall.current_torque_point, h, bs, sums[w]);
             if constexpr (B) *open = 1;
-          };
-          each<sizeof...(Ws) == 1>(ls.wall_list[mat], nw, one);
+          }
         };
         auto meshes_of = [&]<class Law>() {
           using Slot = typename LawState<Law>::MeshSlot;

@@ -52,7 +52,8 @@ struct Simulation::Impl {
 
   void rebuild();
   void build_mesh_near();
-  void mark_walls_near(std::size_t w);
+  WallNearList walls_near() const;
+  void replan_walls_near();
   bool meshes_moved() const;
   void place_spheres(std::size_t body);
   void reduce_and_kick(double h);
@@ -401,29 +402,53 @@ void Simulation::Impl::rebuild() {
   }
   build_neighbor_list(s.p, grid, skin, s.list);
   s.list.builds = old.builds + 1;
-  for (std::size_t w = 0; w < s.walls.size(); ++w)
-    mark_walls_near(w);
+  WallNearList old_walls = std::move(s.wall_near);
+  s.wall_near = walls_near();
   build_mesh_near();
-  kernel->remap(old, s.list, order, s.walls.size(), s.meshes.size());
+  kernel->remap(old, s.list, old_walls, s.wall_near, order, s.meshes.size());
 }
 
-/// The wall flags of EngineState::wall_near for wall w, from the positions of the last neighbour
-/// build (NeighborList::x0): a sphere stays within skin/2 of them until the next build, so a fixed
-/// wall farther than r + skin from x0 stays more than r + skin/2 away. A wall that moves at all is
-/// near every sphere (its motion can be re-planned at any time: Simulation::set_wall_motion).
-void Simulation::Impl::mark_walls_near(std::size_t w) {
-  const std::size_t n = s.p.size();
-  s.wall_near.resize(s.walls.size() * n);
-  std::uint8_t* flag = s.wall_near.data() + w * n;
-  const Wall& wall = s.walls[w];
-  if (wall.motion.moving()) {
-    std::fill(flag, flag + n, std::uint8_t{1});
-    return;
-  }
+/// EngineState::wall_near from the positions of the last neighbour build (NeighborList::x0): a
+/// sphere stays within skin/2 of them until the next build, so a fixed wall farther than r + skin
+/// from x0 stays more than r + skin/2 away. A wall that moves at all is near every sphere (its
+/// motion can be re-planned at any time: Simulation::set_wall_motion). Counted, then filled, per
+/// sphere in parallel: the list does not depend on the thread count.
+WallNearList Simulation::Impl::walls_near() const {
+  const std::size_t n = s.p.size(), nw = s.walls.size();
   const std::vector<Vec3>& x0 = s.list.x0;
+  DEMCAL_ASSERT(x0.size() == n, "wall near list before the neighbour list");
+  auto near = [&](std::size_t w, std::size_t i) {
+    const Wall& wall = s.walls[w];
+    return wall.motion.moving() || wall.closest(x0[i], s.p.r[i] + skin).delta > 0.0;
+  };
+  WallNearList out;
+  out.start.assign(n + 1, 0);
+  if (nw == 0) return out;
 #pragma omp parallel for schedule(static) if (n >= kParallelMin)
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t c = 0;
+    for (std::size_t w = 0; w < nw; ++w)
+      c += near(w, i) ? 1 : 0;
+    out.start[i + 1] = c;
+  }
   for (std::size_t i = 0; i < n; ++i)
-    flag[i] = wall.closest(x0[i], s.p.r[i] + skin).delta > 0.0 ? 1 : 0;
+    out.start[i + 1] += out.start[i];
+  out.walls.resize(out.start[n]);
+#pragma omp parallel for schedule(static) if (n >= kParallelMin)
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t e = out.start[i];
+    for (std::size_t w = 0; w < nw; ++w)
+      if (near(w, i)) out.walls[e++] = static_cast<std::uint32_t>(w);
+  }
+  return out;
+}
+
+/// A wall's motion changed between rebuilds: the near walls again, with the histories carried.
+void Simulation::Impl::replan_walls_near() {
+  if (s.list.x0.size() != s.p.size()) return; // before the first build: it will list them
+  WallNearList old = std::move(s.wall_near);
+  s.wall_near = walls_near();
+  kernel->remap_walls(old, s.wall_near);
 }
 
 /// The near lists of every mesh at the current positions and poses (EngineState::mesh_near).
@@ -678,7 +703,7 @@ constexpr char kCheckpointMagic[8] = {'D', 'E', 'M', 'C', 'A', 'L', 'C', 'K'};
 // Version 2: contact histories per contact law, energy-budget slots and totals.
 // Version 3: the meshes' near lists with the poses they were built at (they depend on the
 // positions of the last neighbour-list build, which a restored run cannot recompute).
-constexpr std::uint32_t kCheckpointVersion = 3;
+constexpr std::uint32_t kCheckpointVersion = 4;
 
 void put_particles(std::vector<char>& o, const Particles& p) {
   put(o, p.x), put(o, p.v), put(o, p.w), put(o, p.f), put(o, p.t), put(o, p.r), put(o, p.m);
@@ -720,6 +745,9 @@ void Simulation::save_checkpoint(const std::string& path) const {
   for (const MeshNearList& nl : m.s.mesh_near)
     put(o, nl.start), put(o, nl.faces), put_value(o, nl.pose), put_value(o, nl.lo),
         put_value(o, nl.hi);
+  // The near walls as they are (a wall re-planned since the build changed them): the wall
+  // histories are aligned with them.
+  put(o, m.s.wall_near.start), put(o, m.s.wall_near.walls);
   m.kernel->save(o);
   const std::string tmp = path + ".tmp";
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
@@ -785,14 +813,28 @@ void Simulation::load_checkpoint(const std::string& path) {
   if (dt != m.s.dt || next.p.size() != m.s.p.size() || bodies.size() != m.b.size() ||
       L.skin != m.skin)
     fail("it belongs to a different setup (time step, particle count or skin differ)");
+  WallNearList walls;
+  if (!get(in, end, walls.start) || !get(in, end, walls.walls)) fail("truncated");
+  {
+    const std::size_t nw = m.s.walls.size();
+    bool ok = walls.start.size() == next.p.size() + 1 && walls.start.front() == 0 &&
+              walls.start.back() == walls.walls.size() &&
+              std::is_sorted(walls.start.begin(), walls.start.end());
+    for (std::size_t i = 0; ok && i + 1 < walls.start.size(); ++i)
+      for (std::uint32_t e = walls.start[i]; ok && e < walls.start[i + 1]; ++e)
+        ok = walls.walls[e] < nw && (e == walls.start[i] || walls.walls[e - 1] < walls.walls[e]);
+    if (!ok) fail("corrupt wall near list");
+  }
   m.kernel->load(in, end);
   if (in != end) fail("trailing bytes");
+  const std::size_t slots = m.kernel->wall_slots();
+  if (slots != 0 && slots != walls.walls.size())
+    fail("its wall histories do not match its wall near list");
   m.s.p = std::move(next.p);
   m.b = std::move(bodies);
   m.s.list = std::move(L);
   m.s.mesh_near = std::move(next.mesh_near);
-  for (std::size_t w = 0; w < m.s.walls.size(); ++w)
-    m.mark_walls_near(w);
+  m.s.wall_near = std::move(walls);
   m.s.dt = dt;
   m.s.time = time;
   m.s.step = step;
@@ -839,7 +881,7 @@ void Simulation::set_wall_motion(std::size_t i, const Motion& motion) {
   DEMCAL_ASSERT(i < m.s.walls.size(), "wall index out of range");
   m.s.walls[i].motion = motion;
   m.s.walls[i].place(m.s.time);
-  m.mark_walls_near(i);
+  m.replan_walls_near();
 }
 
 void Simulation::set_mesh_motion(std::size_t i, const Motion& motion) {
@@ -888,10 +930,10 @@ std::size_t Simulation::remove_bodies(const std::function<bool(std::size_t body)
   NeighborList old = std::move(m.s.list);
   build_neighbor_list(p, m.grid, m.skin, m.s.list);
   m.s.list.builds = old.builds + 1;
-  for (std::size_t w = 0; w < m.s.walls.size(); ++w)
-    m.mark_walls_near(w);
+  WallNearList old_walls = std::move(m.s.wall_near);
+  m.s.wall_near = m.walls_near();
   m.build_mesh_near();
-  m.kernel->remap(old, m.s.list, order, m.s.walls.size(), m.s.meshes.size());
+  m.kernel->remap(old, m.s.list, old_walls, m.s.wall_near, order, m.s.meshes.size());
   m.kernel->compute(m.s);
   m.reduce_and_kick(0.0);
   const StoredEnergy stored_after = m.kernel->stored_energy(m.s);

@@ -108,6 +108,15 @@ struct MeshNearList {
   std::size_t count(std::size_t i) const { return start[i + 1] - start[i]; }
 };
 
+/// Per sphere, the walls that may touch it before the next rebuild (Simulation::Impl::walls_near):
+/// walls[start[i] .. start[i + 1]) in ascending order, a wall that moves at all for every sphere,
+/// a fixed one where it is within r + skin of the sphere at the build. The wall contact histories
+/// are aligned with `walls`, as the pair histories are with the neighbour list, so a sphere far
+/// from every wall costs one offset instead of a history slot per wall.
+struct WallNearList {
+  std::vector<std::uint32_t> start, walls;
+};
+
 struct EngineState {
   Particles p;
   std::vector<Wall> walls;
@@ -115,10 +124,9 @@ struct EngineState {
   std::vector<Material> materials;
   NeighborList list;
   std::vector<MeshNearList> mesh_near; // one per mesh, rebuilt with the neighbour list
-  // Walls x spheres: 1 where the wall may touch the sphere before the next rebuild (a moving wall,
-  // or a fixed one within r + skin of the sphere at the build, Simulation::Impl::mark_walls_near);
-  // the force loop skips the distance test of the others.
-  std::vector<std::uint8_t> wall_near;
+  // The walls near each sphere (rebuilt with the neighbour list and when a wall's motion is
+  // re-planned); the force loop tests only these.
+  WallNearList wall_near;
   bool mesh_near_lists = true; // NeighborOptions::mesh_near_lists
   std::vector<PairForce> pair_force;
   std::vector<WallSums> block_sums; // blocks x walls
@@ -157,10 +165,17 @@ public:
   /// Fills p.f and p.t (contacts, walls, gravity) and the walls' force and torque. With the energy
   /// budget, adds this step's increments to s.energy when s.book_energy is set.
   virtual void compute(EngineState& s) = 0;
-  /// Carries contact histories from the old list to the new one after a rebuild; order[new] = old.
+  /// Carries contact histories from the old lists to the new ones after a rebuild; order[new] =
+  /// old.
   virtual void remap(const NeighborList& old_list, const NeighborList& new_list,
-                     const std::vector<std::uint32_t>& order, std::size_t n_walls,
-                     std::size_t n_meshes) = 0;
+                     const WallNearList& old_walls, const WallNearList& new_walls,
+                     const std::vector<std::uint32_t>& order, std::size_t n_meshes) = 0;
+  /// The same for the wall histories alone, when the near walls change between rebuilds (a wall's
+  /// motion re-planned); the spheres keep their slots.
+  virtual void remap_walls(const WallNearList& old_walls, const WallNearList& new_walls) = 0;
+  /// Wall history slots held per law that serves walls (the same for each); 0 when none does. A
+  /// checkpoint's wall near list must have this many entries.
+  virtual std::size_t wall_slots() const = 0;
   virtual StoredEnergy stored_energy(const EngineState& s) const = 0;
   /// Contact histories to and from a checkpoint (raw bytes of trivially copyable structs).
   virtual void save(std::vector<char>& out) const = 0;

@@ -149,3 +149,49 @@ TEST_CASE("The energy budget still closes after bodies are removed", "[physics][
   const Energies e2 = sim.energies();
   CHECK(std::abs(e2.residual()) / e2.dissipated() < std::max(2.0 * before, 1e-3));
 }
+
+TEST_CASE("Re-planning a wall's motion keeps every wall contact history", "[physics][protocol]") {
+  // The bed with a lid far above it. Re-planning the lid's motion (moving, then still) changes
+  // which walls are near which spheres between rebuilds; the base and vessel contacts must keep
+  // their tangential springs through it, so the bed moves bit for bit as it does without the
+  // re-plan (the lid never touches a sphere).
+  json j = settled_bed("sphere");
+  j["walls"].push_back({{"name", "lid"},
+                        {"type", "plane"},
+                        {"point", {0, 0, 0.095}},
+                        {"normal", {0, 0, -1}},
+                        {"material", "glass"}});
+  const Scenario sc = testing::parse(j);
+  Simulation plain(sc.setup), replanned(sc.setup);
+  for (Simulation* sim : {&plain, &replanned})
+    REQUIRE(sim->run(0.1).status == RunStatus::completed);
+  const std::size_t lid = 2;
+  REQUIRE(replanned.walls()[lid].name == "lid");
+  Motion up;
+  up.velocity = {0, 0, 1e-3};
+  up.start = replanned.time();
+  replanned.set_wall_motion(lid, up);
+  REQUIRE(plain.run(0.02).status == RunStatus::completed);
+  REQUIRE(replanned.run(0.02).status == RunStatus::completed);
+  Motion still;
+  still.offset = up.shift(replanned.time());
+  still.start = replanned.time();
+  replanned.set_wall_motion(lid, still);
+  REQUIRE(plain.run(0.02).status == RunStatus::completed);
+  REQUIRE(replanned.run(0.02).status == RunStatus::completed);
+  CHECK(replanned.walls()[lid].current.point.z > 0.095);
+  CHECK(plain.contact_count() > 0);
+  const Particles &a = plain.particles(), &b = replanned.particles();
+  REQUIRE(a.size() == b.size());
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    differ += (a.x[i].x != b.x[i].x || a.x[i].y != b.x[i].y || a.x[i].z != b.x[i].z ||
+               a.w[i].x != b.w[i].x || a.w[i].y != b.w[i].y || a.w[i].z != b.w[i].z)
+                  ? 1
+                  : 0;
+  CHECK(differ == 0);
+  for (std::size_t w = 0; w < 2; ++w) {
+    CHECK(plain.walls()[w].force.x == replanned.walls()[w].force.x);
+    CHECK(plain.walls()[w].force.z == replanned.walls()[w].force.z);
+  }
+}
