@@ -573,12 +573,17 @@ void Simulation::step() {
   Bodies& b = m.b;
   const std::size_t nb = b.size();
   const double dt = m.s.dt, h = 0.5 * dt;
-  // Opening half kick and drift of the bodies, then the spheres follow their bodies.
-#pragma omp parallel for schedule(static) if (m.s.p.size() >= kParallelMin)
+  // Opening half kick and drift of the bodies, then the spheres follow their bodies; the largest
+  // sphere displacement since the list build is taken in the same pass (one parallel region and
+  // one read of the positions less per step; a maximum is exact in any order).
+  const Particles& p = m.s.p;
+  const std::vector<Vec3>& x0 = m.s.list.x0;
+  double max_d2 = 0.0;
+#pragma omp parallel for schedule(static) reduction(max : max_d2) if (p.size() >= kParallelMin)
   for (std::size_t i = 0; i < nb; ++i) {
     b.v[i] += b.f[i] * (h * b.inv_m[i]);
     if (b.spherical(i)) {
-      b.w[i] += b.t[i] * (h * m.s.p.inv_i[b.slot[i][0]]);
+      b.w[i] += b.t[i] * (h * p.inv_i[b.slot[i][0]]);
     } else {
       b.L[i] += b.t[i] * h;
       b.q[i] = rotate_free(b.q[i], b.L[i], b.inertia[i], dt);
@@ -586,13 +591,11 @@ void Simulation::step() {
     }
     b.x[i] += b.v[i] * dt;
     m.place_spheres(i);
+    for (std::size_t c = 0; c < b.spheres[i]; ++c) {
+      const std::uint32_t k = b.slot[i][c];
+      max_d2 = std::max(max_d2, norm2(p.x[k] - x0[k]));
+    }
   }
-  Particles& p = m.s.p;
-  const std::size_t n = p.size();
-  double max_d2 = 0.0;
-#pragma omp parallel for schedule(static) reduction(max : max_d2) if (n >= kParallelMin)
-  for (std::size_t i = 0; i < n; ++i)
-    max_d2 = std::max(max_d2, norm2(p.x[i] - m.s.list.x0[i]));
   m.s.time = static_cast<double>(m.s.step + 1) * dt;
   for (Wall& w : m.s.walls)
     w.place(m.s.time);
