@@ -284,11 +284,29 @@ Ft4Parameters shifted(const Calibrated& c, const std::map<std::string, double>& 
 
 } // namespace
 
-double preset_u_num(const std::string& fidelity) {
-  // docs/diagnosis.md, "u_num": the relative change of E_T between consecutive presets that the
-  // FT4 convergence study brackets; an estimate until the convergence tables of docs/ft4.md give
-  // every preset its own (override with --u-num).
-  if (fidelity == "micro") return 0.15;
+double preset_u_num(const std::string& fidelity, Observable kind) {
+  // docs/diagnosis.md, "u_num". At micro, the change from micro to quick with the same
+  // parameters: the mixer convergence table of docs/mixer.md (the dry baseline, 4 micro seeds
+  // against the quick prediction) for the mixing observables; the FT4 table of docs/ft4.md for
+  // the bulk density (3.4 %). E_T and E_f keep an estimate: they move by 35 % from micro to quick
+  // at fixed parameters, most of which a calibration at the preset absorbs, and no held-out
+  // comparison of calibrations at two presets exists yet. No preset finer than quick has been
+  // run (a standard FT4 test is 8-14 hours on 2 cores): quick and above are estimates.
+  if (fidelity == "micro") {
+    switch (kind) {
+    case Observable::ft4_energy:
+    case Observable::ft4_segment:
+      return 0.15;
+    case Observable::bulk_density:
+      return 0.034;
+    case Observable::chroma:
+      return 0.24;
+    case Observable::rsd:
+      return 0.14;
+    case Observable::fill_level:
+      return 0.23;
+    }
+  }
   if (fidelity == "quick") return 0.08;
   if (fidelity == "standard") return 0.04;
   return 0.02;
@@ -730,7 +748,11 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   }
 
   // 3. Observations with S and u_val.
-  const double u_num = o.u_num >= 0.0 ? o.u_num : preset_u_num(o.fidelity);
+  // u_num relative to |S|: --u-num for every observable, else the preset's per kind.
+  auto u_num_of = [&](Observable kind) {
+    return o.u_num >= 0.0 ? o.u_num : preset_u_num(o.fidelity, kind);
+  };
+  const double u_num = u_num_of(Observable::ft4_energy);
   std::vector<Observation> all;
   std::vector<std::size_t> missing;
   for (const Observation& ob : m.obs) {
@@ -745,7 +767,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     // to that of the mean of R replicas, u_seed = s sqrt(1 + 1 / R).
     const auto reps = static_cast<double>(it->second.size());
     x.u_seed = it->second.size() >= 2 ? replica_sd(it->second) * std::sqrt(1.0 + 1.0 / reps) : 0.0;
-    x.u_num = u_num * std::abs(x.predicted);
+    x.u_num = u_num_of(parse_id(ob.id).kind) * std::abs(x.predicted);
     all.push_back(x);
   }
   // u_input with the sets' predictions (Eq. 1): inside a block, the sets every member with
@@ -1048,6 +1070,19 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     experiments::save_parameters(shifted(c, model_shifts), file);
     model_files[name] = file;
   }
+  const std::pair<const char*, Observable> kinds[] = {{"ft4_energy", Observable::ft4_energy},
+                                                      {"ft4_segment", Observable::ft4_segment},
+                                                      {"bulk_density", Observable::bulk_density},
+                                                      {"chroma", Observable::chroma},
+                                                      {"rsd", Observable::rsd},
+                                                      {"fill_level", Observable::fill_level}};
+  nlohmann::json u_num_by_kind = nlohmann::json::object();
+  std::string u_num_text;
+  for (const auto& [name, kind] : kinds) {
+    u_num_by_kind[name] = u_num_of(kind);
+    u_num_text += std::string(u_num_text.empty() ? "" : ", ") + name + " " +
+                  fmt_g(100.0 * u_num_of(kind), 3) + " %";
+  }
   nlohmann::json blocks_json = nlohmann::json::array();
   for (const BlockTest& b : gap.blocks)
     blocks_json.push_back(to_json(b));
@@ -1075,6 +1110,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
                  {"fidelity", o.fidelity},
                  {"replicas", o.replicas},
                  {"u_num_relative", u_num},
+                 {"u_num_relative_by_observable", u_num_by_kind},
                  {"notes", notes},
                  {"provenance", provenance},
                  {"wall_time_s", r.wall_time}};
@@ -1084,7 +1120,9 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
      << "Verdict of part 1: **" << gap.verdict << "** (global chi-square " << fmt_g(gap.chi2, 4)
      << " on " << gap.dof << " held-out observations, p = " << fmt_g(gap.p_global, 3) << ", alpha "
      << fmt_g(gap.alpha, 2) << "). Fidelity " << o.fidelity << ", " << o.replicas
-     << " seeds per prediction, u_num " << fmt_g(100.0 * u_num, 3) << " % of the prediction, "
+     << " seeds per prediction, u_num of the prediction "
+     << (o.u_num >= 0.0 ? fmt_g(100.0 * u_num, 3) + " %" : "by observable (" + u_num_text + ")")
+     << ", "
      << "wall time " << fmt_g(r.wall_time, 4) << " s.\n\n## Data\n\n";
   for (const std::string& line : provenance)
     md << "- " << line << "\n";

@@ -3,6 +3,7 @@
 #include <string>
 #include <vector>
 
+#include "demcal/diagnosis/diagnose.hpp"
 #include "demcal/diagnosis/observations.hpp"
 #include "helpers.hpp"
 
@@ -140,4 +141,20 @@ TEST_CASE("observations are validated before the statistics use them", "[groups]
   bad = ok;
   bad[0].id.clear();
   input_error([&] { validate_observations(bad); });
+}
+
+TEST_CASE("the presets' u_num follow the convergence tables at micro", "[components]") {
+  // docs/ft4.md (bulk density 3.4 % from micro to quick) and docs/mixer.md (the dry baseline:
+  // chroma 24 %, RSD 14 %, fill level 23 %); E_T and E_f an estimate of 15 %.
+  CHECK(preset_u_num("micro", Observable::ft4_energy) == 0.15);
+  CHECK(preset_u_num("micro", Observable::ft4_segment) == 0.15);
+  CHECK(preset_u_num("micro", Observable::bulk_density) == 0.034);
+  CHECK(preset_u_num("micro", Observable::chroma) == 0.24);
+  CHECK(preset_u_num("micro", Observable::rsd) == 0.14);
+  CHECK(preset_u_num("micro", Observable::fill_level) == 0.23);
+  for (Observable k : {Observable::ft4_energy, Observable::chroma, Observable::fill_level}) {
+    CHECK(preset_u_num("quick", k) == 0.08);
+    CHECK(preset_u_num("standard", k) == 0.04);
+    CHECK(preset_u_num("paper", k) == 0.02);
+  }
 }

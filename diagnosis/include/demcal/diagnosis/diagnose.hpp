@@ -87,8 +87,10 @@ struct DiagnoseResult {
   double wall_time = 0.0;
 };
 
-/// The preset's documented u_num (relative).
-double preset_u_num(const std::string& fidelity);
+/// The preset's documented u_num relative to |S| for one kind of observable (docs/diagnosis.md,
+/// "u_num"): at micro from the FT4 and mixer convergence tables (micro against quick with the same
+/// parameters), elsewhere estimates.
+double preset_u_num(const std::string& fidelity, Observable kind);
 
 /// Checks everything that can be checked before a simulation (InputError, exit status 2): the
 /// dataset, a material named without data, no held-out data, a calibration of another material
