@@ -17,8 +17,9 @@
 # core-minutes each for the dry pair, 25 for the wet): several core-hours per pair.
 #
 # The twins were generated at the quick preset, so a quick-preset model has no discretisation
-# error against them: u_num is 0 (TWINS_U_NUM; diagnose's own default is the preset's estimate,
-# for data from the lab).
+# error against them: u_num is 0 (TWINS_U_NUM). At a coarser preset the preset's own u_num per
+# observable (docs/diagnosis.md, "u_num": at micro the change from micro to quick) is the right
+# one: TWINS_U_NUM=preset leaves --u-num out.
 #
 # Environment: TWINS_STORE, TWINS_FIDELITY (quick), TWINS_REPLICAS (2), TWINS_JOBS (2: runs at a
 # time), TWINS_CANDIDATES (diagnose --candidates; default none: part 1 only, where the gap lies;
@@ -58,8 +59,10 @@ for pair in "${pairs[@]}"; do
   cp "experiments/data/mixing/$experiment.json" "$out/data/mixing/"
   start=$(date +%s)
   rc=0
+  u_num_args=(--u-num "${TWINS_U_NUM:-0}")
+  [ "${TWINS_U_NUM:-}" = preset ] && u_num_args=()
   "$demcal" diagnose --data "$out/data" --fidelity "${TWINS_FIDELITY:-quick}" \
-    --jobs "${TWINS_JOBS:-2}" --replicas "${TWINS_REPLICAS:-2}" --u-num "${TWINS_U_NUM:-0}" \
+    --jobs "${TWINS_JOBS:-2}" --replicas "${TWINS_REPLICAS:-2}" "${u_num_args[@]}" \
     --db "$store" --out "$out" \
     "${candidate_args[@]}" "${extra[@]}" > "$out/diagnose.log" 2>&1 || rc=$?
   echo "== $pair ($experiment): diagnose exit status $rc, $(( $(date +%s) - start )) s wall"
