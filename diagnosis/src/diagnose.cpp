@@ -578,10 +578,20 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       if (auto it = b.scalars.find(key); it != b.scalars.end()) sink[ob.id].push_back(it->second);
     }
   };
-  // The runs of one simulator at the given seeds, on o.executors' executor when there is one,
-  // else o.jobs threads here.
+  // Runs of the predictions and input samples that did not finish (stored as failed with their
+  // reason): the report lists them, and the observations they leave with fewer replicas or
+  // parameter sets say so.
+  struct FailedRun {
+    db::RunId id;
+    std::string role, what;
+    std::int64_t seed = 0;
+    std::string reason;
+  };
+  std::vector<FailedRun> failed;
+  // The runs of one simulator (`what`, for the report) at the given seeds, on o.executors'
+  // executor when there is one, else o.jobs threads here.
   auto evaluate = [&](const Built& sim, const std::vector<std::int64_t>& seeds,
-                      const std::string& role) {
+                      const std::string& role, const std::string& what) {
     std::vector<calibration::BatchRun> batch;
     for (std::int64_t seed : seeds)
       batch.push_back({{}, seed, role});
@@ -589,15 +599,19 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     if (o.executors) executor = o.executors(&sim.described);
     const auto outcomes =
         calibration::evaluate_batch(*sim.sim, store, diag, batch, o.jobs, {}, executor.get());
-    for (const calibration::BatchOutcome& b : outcomes)
-      runs.push_back(b.id);
+    for (std::size_t k = 0; k < outcomes.size(); ++k) {
+      runs.push_back(outcomes[k].id);
+      if (outcomes[k].status != db::RunStatus::done)
+        failed.push_back({outcomes[k].id, role, what, seeds[k], outcomes[k].reason});
+    }
     return outcomes;
   };
   auto predict_ft4 = [&](const Ft4Condition& c, const Ft4Parameters& set,
                          const std::vector<std::int64_t>& seeds, const std::string& role,
                          Sink& sink) {
     const auto sim = ft4_simulator(c, set, model_ft4);
-    for (const calibration::BatchOutcome& b : evaluate(*sim, seeds, role))
+    for (const calibration::BatchOutcome& b : evaluate(
+             *sim, seeds, role, "FT4 " + c.material + " at " + speed_text(c.tip_speed) + " mm/s"))
       if (b.status == db::RunStatus::done) take_ft4(c, b, sink);
   };
   // Each mixing experiment's prediction at seed 1 (the search's seed), as stored: part 2
@@ -608,7 +622,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
           const std::string& described, const std::map<std::string, Ft4Parameters>& sets,
           const std::vector<std::int64_t>& run_seeds, const std::string& role, Sink& sink) {
         const auto sim = mixer_simulator(kind, x, described, sets, model_mixer);
-        const auto outcomes = evaluate(*sim, run_seeds, role);
+        const auto outcomes = evaluate(*sim, run_seeds, role, "mixing " + x.name);
         for (std::size_t k = 0; k < outcomes.size(); ++k) {
           const calibration::BatchOutcome& b = outcomes[k];
           if (b.status != db::RunStatus::done) continue;
@@ -816,6 +830,45 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
                       " not estimated (no calibration campaign to sample the in-tolerance set "
                       "from, fewer than 2 --input-samples, or too few sets found): u_val may be "
                       "too small");
+  // What the failed runs leave: per experiment (block), the fewest replicas of an observation,
+  // and whether its in-tolerance sets still give a u_input.
+  for (const FailedRun& f : failed)
+    notes.push_back("run " + std::to_string(f.id.value) + " (" + f.role + ", " + f.what +
+                    ", seed " + std::to_string(f.seed) + ") failed: " + f.reason);
+  {
+    struct BlockState {
+      std::size_t fewest = std::numeric_limits<std::size_t>::max();
+      bool sampled = true, has_input = false;
+    };
+    std::map<std::string, BlockState> blocks;
+    for (const Observation& x : all) {
+      BlockState& b = blocks[x.block.empty() ? x.id : x.block];
+      b.fewest = std::min(b.fewest, predicted.at(x.id).size());
+      b.has_input = b.has_input || x.u_input > 0.0;
+      // Its materials' sets were sampled: those of the FT4 material, or of every powder.
+      const ObservationId id = parse_id(x.id);
+      if (x.id.rfind("ft4/", 0) == 0) {
+        b.sampled = b.sampled && input_done.count(id.subject) > 0;
+      } else {
+        for (const experiments::MixingExperiment* mx : m.mixing)
+          if (mx->name == id.subject)
+            for (const experiments::MixingPowder& pw : mx->powders)
+              b.sampled = b.sampled && input_done.count(pw.material) > 0;
+      }
+    }
+    for (const auto& [name, b] : blocks) {
+      if (b.fewest < static_cast<std::size_t>(o.replicas))
+        notes.push_back(name + ": its observations rest on as few as " + std::to_string(b.fewest) +
+                        " of " + std::to_string(o.replicas) + " replicas (the others failed)" +
+                        (b.fewest < 2
+                             ? "; u_seed is not estimated (0) there, so its u_val may be too small"
+                             : ""));
+      if (b.sampled && !b.has_input)
+        notes.push_back(name +
+                        ": u_input not estimated (fewer than 2 of its input-sample runs done); "
+                        "its u_val may be too small");
+    }
+  }
   const HoldoutSplit final_split = split_observations(all, spec);
   std::vector<Observation> held, fitted;
   for (std::size_t i : final_split.holdout)
@@ -1083,6 +1136,13 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     u_num_text += std::string(u_num_text.empty() ? "" : ", ") + name + " " +
                   fmt_g(100.0 * u_num_of(kind), 3) + " %";
   }
+  nlohmann::json failed_json = nlohmann::json::array();
+  for (const FailedRun& f : failed)
+    failed_json.push_back({{"id", f.id.value},
+                           {"role", f.role},
+                           {"what", f.what},
+                           {"seed", f.seed},
+                           {"reason", f.reason}});
   nlohmann::json blocks_json = nlohmann::json::array();
   for (const BlockTest& b : gap.blocks)
     blocks_json.push_back(to_json(b));
@@ -1112,6 +1172,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
                  {"u_num_relative", u_num},
                  {"u_num_relative_by_observable", u_num_by_kind},
                  {"notes", notes},
+                 {"failed_runs", failed_json},
                  {"provenance", provenance},
                  {"wall_time_s", r.wall_time}};
 
