@@ -1197,7 +1197,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
        << fmt_g(100.0 * g.u_val, 3) << " % | " << fmt_g(g.z, 3) << " | " << fmt_g(g.p_holm, 3)
        << " | " << (g.significant ? "yes" : "no") << " |\n";
   md << "\n## The global test by experiment\n\n"
-     << "chi2 is the sum of each experiment's own (Eq. 4: the blocks are independent), so a "
+     << "chi2 is the sum of each experiment's own (Eq. 3b: the blocks are independent), so a "
         "significant global test without a significant group has its gap where a block's is "
         "large: a pattern inside one experiment that the group means average out.\n\n"
      << "| block | observations | chi2 | p | p (Holm) | significant |\n|---|---|---|---|---|---|\n";
@@ -1370,7 +1370,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       if (b.significant)
         loud.push_back(b.block + " (chi2 " + fmt_g(b.chi2, 4) + " on " + std::to_string(b.dof) +
                        ", p = " + fmt_g(b.p, 3) + ")");
-    if (!loud.empty()) r.summary.push_back("significant by experiment (Eq. 4): " + join(loud));
+    if (!loud.empty()) r.summary.push_back("significant by experiment (Eq. 3b): " + join(loud));
   }
   for (const GroupGap& g : gap.groups)
     r.summary.push_back(g.group + ": gap " + fmt_g(100.0 * g.gap, 3) + " %, u_val " +

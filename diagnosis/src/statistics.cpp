@@ -168,7 +168,7 @@ GlobalTest global_test(const std::vector<Observation>& observations, const GapOp
   t.chi2 = e.dot(ldlt.solve(e));
   t.dof = static_cast<int>(observations.size());
   t.p = chi2_survival(t.chi2, static_cast<double>(t.dof));
-  // Eq. 4: each block's rows of C and e, factorised alone (a principal submatrix of a positive
+  // Eq. 3b: each block's rows of C and e, factorised alone (a principal submatrix of a positive
   // definite C is positive definite).
   std::vector<std::string> names;
   std::map<std::string, std::vector<Eigen::Index>> rows;

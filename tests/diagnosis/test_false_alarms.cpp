@@ -137,7 +137,7 @@ TEST_CASE("a model that matches within noise alarms at the nominal rate", "[mont
   const double family = static_cast<double>(any_group_alarm) / kDraws;
   INFO("family-wise group alarm rate " << family);
   CHECK(family <= nominal.hi);
-  // The blocks' chi2 (Eq. 4), Holm-adjusted over the 2 blocks: family-wise at most alpha.
+  // The blocks' chi2 (Eq. 3b), Holm-adjusted over the 2 blocks: family-wise at most alpha.
   const double blocks = static_cast<double>(any_block_alarm) / kDraws;
   INFO("family-wise block alarm rate " << blocks);
   CHECK(blocks <= nominal.hi);

@@ -82,7 +82,7 @@ TEST_CASE("the global test counts each observation once with the full covariance
   CHECK(t.chi2 == Approx(expected).epsilon(1e-12));
   CHECK(t.dof == 4);
   CHECK(t.p == Approx(chi2_survival(expected, 4)).epsilon(1e-12));
-  // Eq. 4: the blocks in the order of their first observations, an unblocked one under its id.
+  // Eq. 3b: the blocks in the order of their first observations, an unblocked one under its id.
   REQUIRE(t.blocks.size() == 3);
   CHECK(t.blocks[0].block == "X");
   CHECK(t.blocks[0].dof == 2);

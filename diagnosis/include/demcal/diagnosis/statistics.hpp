@@ -23,7 +23,7 @@
 // z = gap / u_val, p = 2 (1 - Phi(|z|)), Holm-adjusted over the reported groups. The global test
 // counts every observation once: chi2 = e^T C^-1 e with N degrees of freedom (Eq. 3). C is
 // block-diagonal (blocks are independent), so chi2 is the sum of the blocks' own
-//   chi2_b = e_b^T C_b^-1 e_b  on  N_b degrees of freedom,                              (Eq. 4)
+//   chi2_b = e_b^T C_b^-1 e_b  on  N_b degrees of freedom,                              (Eq. 3b)
 // which says where a significant global test sees its gap when no group mean does (a pattern
 // within an experiment that averages out over a group). Their p are Holm-adjusted over the blocks.
 #include <Eigen/Core>
@@ -56,7 +56,7 @@ struct GroupGap {
   bool significant = false; // p_holm < alpha
 };
 
-/// One block's share of the global test (Eq. 4); observations without a block are each their own.
+/// One block's share of the global test (Eq. 3b); observations without a block are each their own.
 struct BlockTest {
   std::string block; // the block's name; an unblocked observation's id
   double chi2 = 0;   // e_b^T C_b^-1 e_b
@@ -70,7 +70,7 @@ struct GlobalTest {
   double chi2 = 0; // e^T C^-1 e, Eq. 3
   int dof = 0;     // N, the number of observations
   double p = 1;    // chi-square survival of chi2 at dof
-  /// Eq. 4 per block, in the order of their first observations (p_holm and significant set by
+  /// Eq. 3b per block, in the order of their first observations (p_holm and significant set by
   /// compute_gap).
   std::vector<BlockTest> blocks;
 };
@@ -82,7 +82,7 @@ struct GapSummary {
   double p_global = 1;
   bool significant_global = false; // p_global < alpha
   std::vector<GroupGap> groups;
-  std::vector<BlockTest> blocks; // Eq. 4, Holm-adjusted over the blocks
+  std::vector<BlockTest> blocks; // Eq. 3b, Holm-adjusted over the blocks
   /// "no_significant_gap" (p_global >= alpha) or "not_explained" (part 1 alone explains nothing;
   /// part 2's effects may, scoring.hpp's final_verdict).
   std::string verdict;
