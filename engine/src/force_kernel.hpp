@@ -411,7 +411,7 @@ private:
     const std::size_t n = order.size();
     DEMCAL_ASSERT(new_walls.start.size() == n + 1, "wall near list of another sphere count");
     const std::size_t n_old = old_walls.start.empty() ? 0 : old_walls.start.size() - 1;
-    // from[e]: the old entry of new entry e + 1, or 0 where the wall is newly near.
+    // from[e]: 1 + the old entry of new entry e, or 0 where the wall is newly near.
     std::vector<std::uint32_t> from(new_walls.walls.size(), 0);
     if (n_old > 0) {
 #pragma omp parallel for schedule(static) if (n >= kParallelMin)
