@@ -560,7 +560,7 @@ EffectSearch search_effects(const std::vector<Observation>& obs,
     out.held_out_after = group_gaps(after, groups, options.score.alpha);
     out.calibration_after = group_gaps(after, calibration_groups, options.score.alpha);
   }
-  out.verdict = final_verdict(part1, out.held_out_after, options.score.alpha);
+  out.verdict = final_verdict(part1, out.held_out_after, !selected.empty(), options.score.alpha);
   // Effects that bring the held-out data in but push the calibration data out do not explain the
   // gap: the model would no longer pass its own calibration (a calibration datum significant
   // after them that was not before remains, under its id).

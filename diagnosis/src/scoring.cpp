@@ -122,7 +122,8 @@ Selection greedy_selection(const std::vector<Candidate>& candidates, const GapEv
   return sel;
 }
 
-Verdict final_verdict(const GapSummary& part1, const std::vector<GroupGap>& after, double alpha) {
+Verdict final_verdict(const GapSummary& part1, const std::vector<GroupGap>& after, bool named,
+                      double alpha) {
   if (!(alpha > 0.0 && alpha < 1.0))
     throw InputError("alpha must be in (0, 1), got " + fmt_g(alpha));
   Verdict v;
@@ -138,6 +139,12 @@ Verdict final_verdict(const GapSummary& part1, const std::vector<GroupGap>& afte
   const std::vector<double> adjusted = holm_adjust(p);
   for (std::size_t i = 0; i < after.size(); ++i)
     if (adjusted[i] < alpha) v.remaining.push_back(after[i].group);
+  if (!named && v.remaining.empty()) {
+    // The gap lies in patterns within experiments that no group mean shows (Eq. 3b).
+    for (const BlockTest& b : part1.blocks)
+      if (b.significant) v.remaining.push_back(b.block + " (by experiment)");
+    if (v.remaining.empty()) v.remaining.push_back("the global test");
+  }
   v.verdict = v.remaining.empty() ? "explained" : "not_explained";
   return v;
 }

@@ -180,16 +180,32 @@ TEST_CASE("verdicts follow part 1 and the Holm-corrected after-gaps", "[verdict]
   GapSummary loud;
   loud.significant_global = true;
   const std::vector<GroupGap> big = {gap("g1", 0.05, 0.01), gap("g2", 0.0, 0.01)};
-  CHECK(final_verdict(quiet, big).verdict == "no_significant_gap");
-  CHECK(final_verdict(quiet, big).remaining.empty());
+  CHECK(final_verdict(quiet, big, true).verdict == "no_significant_gap");
+  CHECK(final_verdict(quiet, big, true).remaining.empty());
 
-  const Verdict left = final_verdict(loud, big);
+  const Verdict left = final_verdict(loud, big, true);
   CHECK(left.verdict == "not_explained");
   CHECK(left.remaining == std::vector<std::string>{"g1"});
   CHECK(to_json(left).at("remaining") == nlohmann::json({"g1"}));
 
-  CHECK(final_verdict(loud, {gap("g1", 0.005, 0.01), gap("g2", -0.01, 0.01)}).verdict ==
+  CHECK(final_verdict(loud, {gap("g1", 0.005, 0.01), gap("g2", -0.01, 0.01)}, true).verdict ==
         "explained");
+  // No effect named: a significant global test stays unexplained, under the groups still
+  // significant, else the experiments significant by Eq. 3b, else the global test itself.
+  const std::vector<GroupGap> within = {gap("g1", 0.005, 0.01), gap("g2", -0.01, 0.01)};
+  CHECK(final_verdict(loud, big, false).remaining == std::vector<std::string>{"g1"});
+  const Verdict bare = final_verdict(loud, within, false);
+  CHECK(bare.verdict == "not_explained");
+  CHECK(bare.remaining == std::vector<std::string>{"the global test"});
+  GapSummary patterned = loud;
+  BlockTest quiet_block, loud_block;
+  quiet_block.block = "ft4/P_5@100";
+  loud_block.block = "ft4/P_5@50";
+  loud_block.significant = true;
+  patterned.blocks = {quiet_block, loud_block};
+  CHECK(final_verdict(patterned, within, false).remaining ==
+        std::vector<std::string>{"ft4/P_5@50 (by experiment)"});
+  CHECK(final_verdict(patterned, within, true).verdict == "explained");
   // z = 2.5 is beyond 1.96 but within Holm's threshold over 10 groups (p 0.012 x 10 > 0.05).
   std::vector<GroupGap> ten;
   for (int i = 0; i < 10; ++i) {
@@ -198,7 +214,7 @@ TEST_CASE("verdicts follow part 1 and the Holm-corrected after-gaps", "[verdict]
     name += std::to_string(i);
     ten.push_back(gap(name, i == 0 ? 0.025 : 0.0, 0.01));
   }
-  CHECK(final_verdict(loud, ten).verdict == "explained");
-  CHECK(final_verdict(loud, {ten[0]}).verdict == "not_explained");
-  input_error([&] { final_verdict(loud, big, 0.0); });
+  CHECK(final_verdict(loud, ten, true).verdict == "explained");
+  CHECK(final_verdict(loud, {ten[0]}, true).verdict == "not_explained");
+  input_error([&] { final_verdict(loud, big, true, 0.0); });
 }

@@ -99,10 +99,13 @@ struct Verdict {
   std::vector<std::string> remaining;
 };
 
-/// "no_significant_gap" when part 1's global test is not significant; otherwise "explained" when
-/// no group of `after` is significant with Holm's correction at alpha (every |z| within the
-/// Holm-corrected threshold, recomputed from gap / u_val), else "not_explained" with those groups.
-Verdict final_verdict(const GapSummary& part1, const std::vector<GroupGap>& after,
+/// "no_significant_gap" when part 1's global test is not significant. Otherwise, with effects
+/// named (`named`), "explained" when no group of `after` is significant with Holm's correction at
+/// alpha (every |z| within the Holm-corrected threshold, recomputed from gap / u_val), else
+/// "not_explained" with those groups. With no effect named nothing explains the significant global
+/// test: "not_explained", remaining the significant groups of `after`, or where no group is, the
+/// experiments significant by Eq. 3b ("<block> (by experiment)"), or else "the global test".
+Verdict final_verdict(const GapSummary& part1, const std::vector<GroupGap>& after, bool named,
                       double alpha = 0.05);
 
 nlohmann::json to_json(const EffectScore& s);
