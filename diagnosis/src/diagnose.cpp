@@ -847,7 +847,8 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       b.has_input = b.has_input || x.u_input > 0.0;
       // Its materials' sets were sampled: those of the FT4 material, or of every powder.
       const ObservationId id = parse_id(x.id);
-      if (x.id.rfind("ft4/", 0) == 0) {
+      if (id.kind == Observable::ft4_energy || id.kind == Observable::ft4_segment ||
+          id.kind == Observable::bulk_density) {
         b.sampled = b.sampled && input_done.count(id.subject) > 0;
       } else {
         for (const experiments::MixingExperiment* mx : m.mixing)
