@@ -28,8 +28,10 @@
 # Environment: DEMCAL (default build/bin/demcal), DEMCAL_BENCH_CASES, DEMCAL_BENCH_WORK (default
 # out/bench_diagnosis), DEMCAL_BENCH_FIDELITY, DEMCAL_BENCH_JOBS (simulations at a time, default
 # 2), DEMCAL_BENCH_CANDIDATES (diagnose --candidates; default: every candidate effect),
-# DEMCAL_BENCH_DIAGNOSE_ARGS (more diagnose options, e.g. --no-base-refit).
-# Writes WORK/results.md (one row per case) and prints it.
+# DEMCAL_BENCH_DIAGNOSE_ARGS (more diagnose options, e.g. --no-base-refit), DEMCAL_BENCH_RESULTS
+# (the results file, default WORK/results.md: two runs of the script sharing WORK and its stores
+# name different ones).
+# Writes the results file (one row per case) and prints it.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 demcal=${DEMCAL:-$root/build/bin/demcal}
@@ -52,7 +54,7 @@ extra_args=()
 # shellcheck disable=SC2206 # options, one per word
 [ -n "${DEMCAL_BENCH_DIAGNOSE_ARGS:-}" ] && extra_args=($DEMCAL_BENCH_DIAGNOSE_ARGS)
 
-results="$work/results.md"
+results=${DEMCAL_BENCH_RESULTS:-$work/results.md}
 {
   echo "| case | truth's effects | verdict | named | top-1 | score | expected | right | shrink predicted | shrink realised | within 20 % | wall [s] |"
   echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
