@@ -128,12 +128,15 @@ Measured measured_observations(const experiments::Dataset& d,
       by_speed[t.tip_speed_mm_s].push_back(&t);
     // The FT4's repeatability: the repeats at the calibration speed, else a stated CV.
     double cv = kDefaultFt4Cv;
+    // Its degrees of freedom (Eq. 3c): n - 1 from n repeats; a stated CV is known.
+    double cv_dof = std::numeric_limits<double>::infinity();
     if (auto it = by_speed.find(100.0); it != by_speed.end()) {
       std::vector<double> e;
       for (const auto* t : it->second)
         e.push_back(t->E_T_mJ);
       if (e.size() >= 2) {
         cv = replica_sd(e) / mean(e);
+        cv_dof = static_cast<double>(e.size() - 1);
       } else if (it->second.front()->cv_percent) {
         cv = *it->second.front()->cv_percent / 100.0;
       }
@@ -147,6 +150,7 @@ Measured measured_observations(const experiments::Dataset& d,
       o.id = ft4_energy_id(name, v);
       o.measured = mean(e);
       o.u_meas = e.size() >= 2 ? measurement_u(e) : cv * std::abs(o.measured);
+      o.dof_meas = e.size() >= 2 ? static_cast<double>(e.size() - 1) : cv_dof;
       o.block = block;
       m.obs.push_back(o);
       // E_f per depth segment from the mean E_c(z) of the repeats that have a curve.
@@ -167,6 +171,7 @@ Measured measured_observations(const experiments::Dataset& d,
           s.id = ft4_segment_id(name, v, z0, z0 + segment_mm);
           s.measured = mean(ef);
           s.u_meas = cv * std::abs(s.measured) / std::sqrt(static_cast<double>(ef.size()));
+          s.dof_meas = cv_dof;
           s.block = block;
           m.obs.push_back(s);
         }
@@ -781,6 +786,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     // to that of the mean of R replicas, u_seed = s sqrt(1 + 1 / R).
     const auto reps = static_cast<double>(it->second.size());
     x.u_seed = it->second.size() >= 2 ? replica_sd(it->second) * std::sqrt(1.0 + 1.0 / reps) : 0.0;
+    if (it->second.size() >= 2) x.dof_seed = reps - 1.0; // a sample sd of R replicas (Eq. 3c)
     x.u_num = u_num_of(parse_id(ob.id).kind) * std::abs(x.predicted);
     all.push_back(x);
   }
@@ -819,9 +825,11 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       }
       if (values.size() >= 2)
         set_input_predictions(x, std::move(values));
-      else if (own.size() >= 2)
+      else if (own.size() >= 2) {
         x.u_input = replica_sd(own); // the block's failed runs share fewer than 2 sets: Eq. 1's
                                      // full correlation for every member of the block
+        x.dof_input = static_cast<double>(own.size() - 1);
+      }
     }
   }
   for (const auto& [name, c] : cal)
@@ -878,6 +886,15 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     fitted.push_back(all[i]);
   if (held.empty()) throw std::runtime_error("diagnose: no held-out observation has a prediction");
   const GapSummary gap = compute_gap(held, standard_groups(held));
+  // Eq. 3c: a u_seed from few replicas is itself uncertain, and the tests account for it, so
+  // they lose power (docs/diagnosis.md, "Estimated uncertainties").
+  if (o.replicas < 4)
+    notes.push_back("u_seed from " + std::to_string(o.replicas) + " replica" +
+                    (o.replicas == 1
+                         ? " is not estimated (0)"
+                         : "s has " + std::to_string(o.replicas - 1) + " degree(s) of freedom") +
+                    ": the tests take that into account (Eq. 3c) and need a larger gap to flag; "
+                    "--replicas 4 to 8 make them sharper");
   // Identifiability (identifiability.hpp, Eq. 10): how differently the in-tolerance sets of
   // u_input predict each measurement, and which held-out one would separate them best.
   const std::optional<Identifiability> ident =
@@ -1045,6 +1062,12 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
                    {"u_seed", x.u_seed},
                    {"u_input", x.u_input},
                    {"u_num", x.u_num},
+                   {"dof_meas",
+                    std::isinf(x.dof_meas) ? nlohmann::json(nullptr) : nlohmann::json(x.dof_meas)},
+                   {"dof_seed",
+                    std::isinf(x.dof_seed) ? nlohmann::json(nullptr) : nlohmann::json(x.dof_seed)},
+                   {"dof_input", std::isinf(x.dof_input) ? nlohmann::json(nullptr)
+                                                         : nlohmann::json(x.dof_input)},
                    {"input_predictions", x.input_predictions},
                    {"role", role_of(spec, x.id) == Role::calibrate ? "calibration" : "held_out"}});
   nlohmann::json run_ids = nlohmann::json::array();
@@ -1161,6 +1184,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
                  {"global",
                   {{"chi2", gap.chi2},
                    {"dof", gap.dof},
+                   {"reference", gap.reference},
                    {"p", gap.p_global},
                    {"alpha", gap.alpha},
                    {"blocks", blocks_json}}},
@@ -1180,9 +1204,9 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   std::ostringstream md;
   md << "# Diagnosis of " << o.data << "\n\n"
      << "Verdict of part 1: **" << gap.verdict << "** (global chi-square " << fmt_g(gap.chi2, 4)
-     << " on " << gap.dof << " held-out observations, p = " << fmt_g(gap.p_global, 3) << ", alpha "
-     << fmt_g(gap.alpha, 2) << "). Fidelity " << o.fidelity << ", " << o.replicas
-     << " seeds per prediction, u_num of the prediction "
+     << " on " << gap.dof << " held-out observations, p = " << fmt_g(gap.p_global, 3)
+     << " from the " << gap.reference << ", alpha " << fmt_g(gap.alpha, 2) << "). Fidelity "
+     << o.fidelity << ", " << o.replicas << " seeds per prediction, u_num of the prediction "
      << (o.u_num >= 0.0 ? fmt_g(100.0 * u_num, 3) + " %" : "by observable (" + u_num_text + ")")
      << ", "
      << "wall time " << fmt_g(r.wall_time, 4) << " s.\n\n## Data\n\n";
@@ -1191,12 +1215,14 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
   md << "\n## Calibrations\n\n";
   for (const auto& [name, c] : cal)
     md << "- " << name << ": " << c.source << "\n";
-  md << "\n## Held-out groups\n\n| group | n | gap | u_val | z | p (Holm) | significant |\n"
-     << "|---|---|---|---|---|---|---|\n";
+  md << "\n## Held-out groups\n\np from the " << gap.reference
+     << " (docs/diagnosis.md, \"Estimated uncertainties\").\n\n"
+     << "| group | n | gap | u_val | z | p | p (Holm) | significant |\n"
+     << "|---|---|---|---|---|---|---|---|\n";
   for (const GroupGap& g : gap.groups)
     md << "| " << g.group << " | " << g.n << " | " << fmt_g(100.0 * g.gap, 3) << " % | "
-       << fmt_g(100.0 * g.u_val, 3) << " % | " << fmt_g(g.z, 3) << " | " << fmt_g(g.p_holm, 3)
-       << " | " << (g.significant ? "yes" : "no") << " |\n";
+       << fmt_g(100.0 * g.u_val, 3) << " % | " << fmt_g(g.z, 3) << " | " << fmt_g(g.p, 3) << " | "
+       << fmt_g(g.p_holm, 3) << " | " << (g.significant ? "yes" : "no") << " |\n";
   md << "\n## The global test by experiment\n\n"
      << "chi2 is the sum of each experiment's own (Eq. 3b: the blocks are independent), so a "
         "significant global test without a significant group has its gap where a block's is "

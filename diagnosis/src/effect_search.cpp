@@ -140,11 +140,13 @@ std::vector<Observation> with_simulation(const std::vector<Observation>& obs,
 std::vector<GroupGap> group_gaps(const std::vector<Observation>& obs,
                                  const std::vector<Group>& groups, double alpha) {
   std::vector<GroupGap> out;
-  std::vector<double> p;
-  for (const Group& g : groups) {
+  for (const Group& g : groups)
     out.push_back(group_gap(obs, g));
-    p.push_back(out.back().p);
-  }
+  // Eq. 3c where components are estimated, as part 1 does.
+  bootstrap_p_values(obs, groups, GapOptions{}, out, nullptr);
+  std::vector<double> p;
+  for (const GroupGap& g : out)
+    p.push_back(g.p);
   const std::vector<double> holm = holm_adjust(p);
   for (std::size_t g = 0; g < out.size(); ++g) {
     out[g].p_holm = holm[g];

@@ -241,6 +241,15 @@ void validate_observations(const std::vector<Observation>& observations) {
         throw InputError(who + ": " + names[k] + " must be finite and >= 0");
       any = any || u[k] > 0.0;
     }
+    const double dof[] = {o.dof_meas, o.dof_seed, o.dof_input};
+    const char* const dof_names[] = {"dof_meas", "dof_seed", "dof_input"};
+    for (int k = 0; k < 3; ++k)
+      if (!(std::isinf(dof[k]) && dof[k] > 0.0) &&
+          !(dof[k] >= 1.0 && dof[k] <= 1e6 && dof[k] == std::floor(dof[k])))
+        throw InputError(who + ": " + dof_names[k] +
+                         " must be a whole number from 1 to 1e6 (an estimate from n values has "
+                         "n - 1) or +inf (known), got " +
+                         fmt_g(dof[k]));
     if (!any)
       throw InputError(who + ": every uncertainty component is 0, so its validation uncertainty "
                              "is 0 and no test is defined; give at least u_meas");
@@ -278,6 +287,7 @@ void set_input_predictions(Observation& o, std::vector<double> predictions) {
     if (!std::isfinite(v))
       throw InputError("observation \"" + o.id + "\": an input prediction is not finite");
   o.u_input = replica_sd(predictions);
+  o.dof_input = static_cast<double>(predictions.size() - 1);
   o.input_predictions = std::move(predictions);
 }
 

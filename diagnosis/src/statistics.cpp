@@ -3,9 +3,11 @@
 #include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <numeric>
 #include <random>
+#include <string>
 
 #include "demcal/diagnosis/distributions.hpp"
 #include "demcal/util/error.hpp"
@@ -200,6 +202,151 @@ GlobalTest global_test(const std::vector<Observation>& observations, const GapOp
   return t;
 }
 
+namespace {
+
+bool estimated(double u, double dof) {
+  return u > 0.0 && std::isfinite(dof);
+}
+
+// One observation's estimated uncertainty redrawn from its sampling distribution: u^2 chi2_nu / nu.
+double redraw(double u, double dof, std::mt19937_64& rng) {
+  if (!estimated(u, dof)) return u;
+  const int nu = static_cast<int>(dof);
+  return u * std::sqrt(chi2_deviate(rng, nu) / static_cast<double>(nu));
+}
+
+} // namespace
+
+bool has_estimated_components(const std::vector<Observation>& observations) {
+  return std::any_of(observations.begin(), observations.end(), [](const Observation& o) {
+    return estimated(o.u_meas, o.dof_meas) || estimated(o.u_seed, o.dof_seed) ||
+           estimated(o.u_input, o.dof_input);
+  });
+}
+
+std::string reference_text(const std::vector<Observation>& observations,
+                           const GapOptions& options) {
+  if (!has_estimated_components(observations))
+    return "chi-square and normal distributions (every uncertainty known)";
+  return "parametric bootstrap of " + std::to_string(options.null_draws) +
+         " draws (estimated uncertainties, Eq. 3c)";
+}
+
+void bootstrap_p_values(const std::vector<Observation>& observations,
+                        const std::vector<Group>& groups, const GapOptions& options,
+                        std::vector<GroupGap>& gaps, GlobalTest* global) {
+  DEMCAL_ASSERT(gaps.size() == groups.size(), "bootstrap p-values of groups without their gaps");
+  if (!has_estimated_components(observations)) return;
+  if (options.null_draws < 100)
+    throw InputError("null_draws must be >= 100, got " + std::to_string(options.null_draws));
+  // The blocks (an unblocked observation is its own), in the order of their first observations
+  // as in global_test; C is block-diagonal, so everything is computed block by block.
+  std::vector<std::string> names;
+  std::map<std::string, std::size_t> index;
+  std::vector<std::vector<std::size_t>> rows;
+  std::vector<std::pair<std::size_t, std::size_t>> where(observations.size()); // block, row
+  for (std::size_t i = 0; i < observations.size(); ++i) {
+    const Observation& o = observations[i];
+    const std::string name = o.block.empty() ? o.id : o.block;
+    auto [it, fresh] = index.try_emplace(name, names.size());
+    if (fresh) {
+      names.push_back(name);
+      rows.emplace_back();
+    }
+    where[i] = {it->second, rows[it->second].size()};
+    rows[it->second].push_back(i);
+  }
+  const std::size_t nb = names.size();
+  std::vector<std::vector<Observation>> blocks(nb);
+  std::vector<Eigen::MatrixXd> lower(nb);
+  for (std::size_t b = 0; b < nb; ++b) {
+    for (std::size_t i : rows[b])
+      blocks[b].push_back(observations[i]);
+    const Eigen::LLT<Eigen::MatrixXd> llt(relative_covariance(blocks[b], options));
+    if (llt.info() != Eigen::Success)
+      throw InvariantError("the covariance of block \"" + names[b] +
+                           "\" is not positive definite (run global_test first)");
+    lower[b] = llt.matrixL();
+  }
+  // Each group's members as (block, row) and its observed |z|.
+  std::vector<std::vector<std::pair<std::size_t, std::size_t>>> members(groups.size());
+  for (std::size_t g = 0; g < groups.size(); ++g)
+    for (std::size_t m : groups[g].members)
+      members[g].push_back(where.at(m));
+  std::size_t exceed_global = 0;
+  std::vector<std::size_t> exceed_block(nb, 0), exceed_group(groups.size(), 0);
+  std::mt19937_64 rng(options.null_seed);
+  std::vector<Eigen::VectorXd> e(nb);
+  std::vector<Eigen::MatrixXd> c(nb);
+  for (std::size_t draw = 0; draw < options.null_draws; ++draw) {
+    double chi2 = 0.0;
+    for (std::size_t b = 0; b < nb; ++b) {
+      std::vector<Observation> star = blocks[b];
+      // e* ~ N(0, C_b).
+      Eigen::VectorXd z(static_cast<Eigen::Index>(star.size()));
+      for (Eigen::Index i = 0; i < z.size(); ++i)
+        z(i) = standard_normal(rng);
+      e[b] = lower[b] * z;
+      // u_input: with the sets' predictions, K new sets from N(P_mean, A) (xi shared by the
+      // block: one draw is one set for every member); without, one chi2 factor per block.
+      std::vector<double> xi;
+      double factor = -1.0;
+      for (Observation& o : star) {
+        o.u_meas = redraw(o.u_meas, o.dof_meas, rng);
+        o.u_seed = redraw(o.u_seed, o.dof_seed, rng);
+        if (!estimated(o.u_input, o.dof_input)) continue;
+        const std::size_t k_sets = o.input_predictions.size();
+        if (k_sets >= 2) {
+          if (xi.empty())
+            for (std::size_t q = 0; q < k_sets * k_sets; ++q)
+              xi.push_back(standard_normal(rng));
+          DEMCAL_ASSERT(xi.size() == k_sets * k_sets,
+                        "block \"" + names[b] + "\" with input predictions of different counts");
+          const double mean =
+              std::accumulate(o.input_predictions.begin(), o.input_predictions.end(), 0.0) /
+              static_cast<double>(k_sets);
+          std::vector<double> fresh(k_sets, mean);
+          for (std::size_t k = 0; k < k_sets; ++k)
+            for (std::size_t j = 0; j < k_sets; ++j)
+              fresh[k] += (o.input_predictions[j] - mean) * xi[k * k_sets + j] /
+                          std::sqrt(static_cast<double>(k_sets - 1));
+          set_input_predictions(o, std::move(fresh));
+        } else {
+          if (factor < 0.0) {
+            const int k = static_cast<int>(o.dof_input);
+            factor = std::sqrt(chi2_deviate(rng, k) / static_cast<double>(k));
+          }
+          o.u_input *= factor;
+        }
+      }
+      c[b] = relative_covariance(star, options);
+      const double chi2_b = e[b].dot(Eigen::LDLT<Eigen::MatrixXd>(c[b]).solve(e[b]));
+      chi2 += chi2_b;
+      if (global && chi2_b >= global->blocks[b].chi2) ++exceed_block[b];
+    }
+    if (global && chi2 >= global->chi2) ++exceed_global;
+    for (std::size_t g = 0; g < groups.size(); ++g) {
+      double sum = 0.0, var = 0.0;
+      for (const auto& [b, r] : members[g]) {
+        sum += e[b](static_cast<Eigen::Index>(r));
+        for (const auto& [b2, r2] : members[g])
+          if (b2 == b) var += c[b](static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(r2));
+      }
+      // z* = (w^T e*) / sqrt(w^T C* w) with w = 1/n: the 1/n cancels.
+      if (std::abs(sum) >= std::abs(gaps[g].z) * std::sqrt(var)) ++exceed_group[g];
+    }
+  }
+  const double m1 = static_cast<double>(options.null_draws) + 1.0;
+  for (std::size_t g = 0; g < groups.size(); ++g)
+    gaps[g].p = (1.0 + static_cast<double>(exceed_group[g])) / m1;
+  if (global) {
+    DEMCAL_ASSERT(global->blocks.size() == nb, "a global test of other blocks");
+    global->p = (1.0 + static_cast<double>(exceed_global)) / m1;
+    for (std::size_t b = 0; b < nb; ++b)
+      global->blocks[b].p = (1.0 + static_cast<double>(exceed_block[b])) / m1;
+  }
+}
+
 std::vector<double> holm_adjust(const std::vector<double>& p) {
   const std::size_t m = p.size();
   std::vector<std::size_t> order(m);
@@ -225,16 +372,18 @@ GapSummary compute_gap(const std::vector<Observation>& observations,
   if (observations.empty()) throw InputError("no observations to compare");
   GapSummary s;
   s.alpha = options.alpha;
-  const GlobalTest t = global_test(observations, options);
+  GlobalTest t = global_test(observations, options);
+  for (const Group& g : groups)
+    s.groups.push_back(group_gap(observations, g, options));
+  bootstrap_p_values(observations, groups, options, s.groups, &t);
+  s.reference = reference_text(observations, options);
   s.chi2 = t.chi2;
   s.dof = t.dof;
   s.p_global = t.p;
   s.significant_global = t.p < options.alpha;
   std::vector<double> p;
-  for (const Group& g : groups) {
-    s.groups.push_back(group_gap(observations, g, options));
-    p.push_back(s.groups.back().p);
-  }
+  for (const GroupGap& g : s.groups)
+    p.push_back(g.p);
   const std::vector<double> adjusted = holm_adjust(p);
   for (std::size_t i = 0; i < s.groups.size(); ++i) {
     s.groups[i].p_holm = adjusted[i];
@@ -276,6 +425,7 @@ nlohmann::json to_json(const GapSummary& s) {
           {"p_global", s.p_global},
           {"significant_global", s.significant_global},
           {"verdict", s.verdict},
+          {"reference", s.reference},
           {"groups", groups},
           {"blocks", blocks}};
 }

@@ -12,14 +12,16 @@ endif()
 # Three cases of the validation suite (bench/diagnosis/, docs/diagnosis.md, "In CI"), the
 # suite's null, rate_dependence and out_of_library truths at a smaller design
 # (tests/diagnosis/cases: tip speeds 100 and 40 mm/s, a 12 mm stroke, the rate dependence at the
-# top of its range; 3 replicas), each synthesised, diagnosed without the truth with two candidate
-# effects and scored: no false alarm on the null case, the effect ranked first on the one-effect
-# case, not_explained on the out-of-library case. At most 4 minutes each on 2 cores: the
+# top of its range), each synthesised, diagnosed without the truth with two candidate effects
+# and scored: no false alarm on the null case, the effect ranked first on the one-effect case,
+# not_explained on the out-of-library case. At most 4 minutes each on 2 cores: the
 # out-of-library case, whose gap is 5 to 10 u_val and whose search adds a joint point for its
-# two effects, uses a 10 mm stroke and 2 replicas.
+# two effects, uses a 10 mm stroke. Replicas: 4 where a gap must be found, since a u_seed from
+# fewer has too few degrees of freedom for a z of 5 to 6 to be significant (Eq. 3c; with 3 and
+# 2 replicas the global p was 0.06 and 0.15); the null case needs no power, 3.
 set(replicas_null 3)
-set(replicas_rate_dependence 3)
-set(replicas_out_of_library 2)
+set(replicas_rate_dependence 4)
+set(replicas_out_of_library 4)
 if(TARGET demcal)
   foreach(case null rate_dependence out_of_library)
     add_test(NAME diagnosis:validation_${case}

@@ -3,6 +3,7 @@
 // group is found in that group and does not leak into the others.
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <random>
 #include <string>
@@ -216,6 +217,9 @@ TEST_CASE("input errors of mixed sign: the sets' sample covariance keeps z stand
     for (double gk : g)
       p.push_back(o.predicted + sign * o.u_input * gk);
     set_input_predictions(o, p);
+    // The draws below take these sets' covariance as the truth (not as an estimate of it), so
+    // u_input is known here: no Student-t widening (Eq. 5).
+    o.dof_input = std::numeric_limits<double>::infinity();
   }
   const std::vector<Group> groups = standard_groups(t);
   std::vector<Observation> rank_one = t; // the same u_input, fully correlated
@@ -261,4 +265,146 @@ TEST_CASE("input errors of mixed sign: the sets' sample covariance keeps z stand
   const double var_rank_one = sum_z2_rank_one[stop] / kDraws;
   INFO("var z of the 60 s stop's chroma under full correlation: " << var_rank_one);
   CHECK(var_rank_one < 0.8);
+}
+
+namespace {
+
+// One experiment whose u_seed is estimated as diagnose estimates it: R replicas of S, their sample
+// sd times sqrt(1 + 1 / R) (D is one realisation of the seed scatter too), so u_seed^2 has R - 1
+// degrees of freedom. sigma: the true seed sd of each observation (the truth's u_seed), D's
+// instrument noise u_meas known. Without dofs (dof_seed = +inf) the tests would treat the
+// estimate as exact.
+std::vector<Observation> draw_replicas(const std::vector<Observation>& t, int replicas,
+                                       bool with_dof, std::mt19937_64& rng) {
+  std::map<std::string, std::pair<double, double>> shared; // block -> (input, num) deviates
+  for (const Observation& o : t)
+    if (!shared.count(o.block)) shared[o.block] = {standard_normal(rng), standard_normal(rng)};
+  std::vector<Observation> out = t;
+  for (Observation& o : out) {
+    const double sigma = o.u_seed;
+    const auto [zi, zn] = shared.at(o.block);
+    const double truth = o.predicted;
+    double sum = 0.0, sum2 = 0.0;
+    for (int r = 0; r < replicas; ++r) {
+      const double v = truth + sigma * standard_normal(rng);
+      sum += v;
+      sum2 += v * v;
+    }
+    const double n = replicas, mean = sum / n;
+    const double sd = std::sqrt(std::max(0.0, (sum2 - n * mean * mean) / (n - 1.0)));
+    o.measured = truth + o.u_meas * standard_normal(rng) + sigma * standard_normal(rng);
+    o.predicted = mean + o.u_input * zi + o.u_num * zn;
+    o.u_seed = sd * std::sqrt(1.0 + 1.0 / n);
+    o.dof_seed = with_dof ? n - 1.0 : std::numeric_limits<double>::infinity();
+  }
+  return out;
+}
+
+struct Rates {
+  double global = 0, groups = 0, blocks = 0;
+};
+
+Rates replica_rates(const std::vector<Observation>& t, int replicas, bool with_dof, int draws,
+                    std::uint64_t seed) {
+  const std::vector<Group> groups = standard_groups(t);
+  std::mt19937_64 rng(seed);
+  GapOptions opt;
+  opt.alpha = kAlpha;
+  opt.null_draws = 400; // p resolved to 1/401, enough for Holm over 14 groups at 5 %
+  int global = 0, group = 0, block = 0;
+  for (int d = 0; d < draws; ++d) {
+    const GapSummary s = compute_gap(draw_replicas(t, replicas, with_dof, rng), groups, opt);
+    global += s.significant_global ? 1 : 0;
+    bool any = false;
+    for (const GroupGap& g : s.groups)
+      any = any || g.significant;
+    group += any ? 1 : 0;
+    any = false;
+    for (const BlockTest& b : s.blocks)
+      any = any || b.significant;
+    block += any ? 1 : 0;
+  }
+  return {static_cast<double>(global) / draws, static_cast<double>(group) / draws,
+          static_cast<double>(block) / draws};
+}
+
+// The truth with the seed scatter dominant, as at the micro preset: FT4 energies 2 % known
+// instrument scatter and 8 % seed, chroma 0.3 and 1.2, input and preset errors small.
+std::vector<Observation> seed_dominated() {
+  std::vector<Observation> t = truth();
+  for (Observation& o : t) {
+    const ObservationId id = parse_id(o.id);
+    const double v = std::abs(o.measured);
+    if (id.kind == Observable::ft4_energy || id.kind == Observable::ft4_segment) {
+      o.u_meas = 0.02 * v;
+      o.u_seed = 0.08 * v;
+    } else {
+      o.u_seed = 3.0 * o.u_meas;
+    }
+    o.u_input *= 0.25;
+    o.u_num *= 0.25;
+  }
+  return t;
+}
+
+} // namespace
+
+TEST_CASE("u_seed from replicas: the bootstrap of Eq. 3c against the normal reference",
+          "[montecarlo]") {
+  const std::vector<Observation> t = seed_dominated();
+  constexpr int draws = 500;
+  const Rates four = replica_rates(t, 4, true, draws, 515);
+  const Rates known = replica_rates(t, 4, false, draws, 515);
+  const Rates eight = replica_rates(t, 8, true, draws, 516);
+  INFO("4 replicas, Eq. 3c: global "
+       << four.global << ", groups " << four.groups << ", blocks " << four.blocks
+       << "; taken as known: global " << known.global << ", groups " << known.groups << ", blocks "
+       << known.blocks << "; 8 replicas, Eq. 3c: global " << eight.global << ", groups "
+       << eight.groups << ", blocks " << eight.blocks);
+  const Interval nominal = binomial999(kAlpha, draws);
+  // Taking a 3-dof variance estimate as exact alarms many times too often.
+  CHECK(known.global > 2.0 * nominal.hi);
+  CHECK(known.groups > 2.0 * nominal.hi);
+  CHECK(known.blocks > 2.0 * nominal.hi);
+  // The bootstrap brings the global test to alpha. The plug-in of C leaves the Holm families
+  // somewhat above it at 4 replicas (an observation whose u_seed came out small has a null
+  // with too light a tail, since its known u_meas then weighs too much): at most 2 alpha and
+  // 3 alpha here, measured 0.084 and 0.124.
+  CHECK(four.global >= nominal.lo);
+  CHECK(four.global <= nominal.hi);
+  CHECK(four.blocks <= 2.0 * kAlpha);
+  CHECK(four.groups <= 3.0 * kAlpha);
+  // At 8 replicas (7 dof) every family is at alpha.
+  CHECK(eight.global >= nominal.lo);
+  CHECK(eight.global <= nominal.hi);
+  CHECK(eight.blocks <= nominal.hi);
+  CHECK(eight.groups <= nominal.hi);
+}
+
+TEST_CASE("Eq. 3c for one observation is Student's t", "[dof]") {
+  // S - D with u_seed alone, estimated on 3 dof: z is t on 3 dof exactly, so the bootstrap's p
+  // is Student's, to its Monte Carlo error (sd sqrt(p (1 - p) / M)).
+  Observation o = demcal::diagnosis::testing::observation("ft4/P_5/E_T@50", 1000, 1100, 0, 40);
+  o.dof_seed = 3;
+  GapOptions opt;
+  opt.null_draws = 20000;
+  const GapSummary s = compute_gap({o}, {{"one", {0}}}, opt);
+  const double p = student_t_two_sided_p(2.5, 3.0);
+  CHECK(s.groups[0].z == Approx(2.5));
+  CHECK(std::abs(s.groups[0].p - p) < 4.0 * std::sqrt(p * (1 - p) / 20000));
+  // chi2 = z^2 on 1 observation: the same tail.
+  CHECK(std::abs(s.p_global - p) < 4.0 * std::sqrt(p * (1 - p) / 20000));
+  CHECK(s.reference.find("bootstrap of 20000 draws") != std::string::npos);
+  // Reproducible: the bootstrap is seeded.
+  CHECK(compute_gap({o}, {{"one", {0}}}, opt).groups[0].p == s.groups[0].p);
+  // Known, it is the normal's.
+  o.dof_seed = std::numeric_limits<double>::infinity();
+  const GapSummary k = compute_gap({o}, {{"one", {0}}}, opt);
+  CHECK(k.groups[0].p == normal_two_sided_p(2.5));
+  CHECK(k.reference.find("every uncertainty known") != std::string::npos);
+  // Bad input: a dof that is not a whole number.
+  o.dof_seed = 2.5;
+  CHECK(demcal::diagnosis::testing::input_error([&] {
+          validate_observations({o});
+        }).find("dof_seed must be a whole number") != std::string::npos);
 }

@@ -18,6 +18,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -37,10 +38,17 @@ struct Observation {
   /// inside the block as the sets' predictions do (statistics.hpp, Eq. 1). Empty: u_input is
   /// fully correlated inside the block.
   std::vector<double> input_predictions;
+  /// Degrees of freedom of the estimated components (the tests' reference distribution, Eq. 3c of
+  /// statistics.hpp): u_meas from n repeats n - 1, u_seed from R replicas R - 1, u_input from K
+  /// sets K - 1 (set_input_predictions). +inf: the component is known or stated (an instrument's
+  /// noise, a stated CV, a user's own value; u_num always), so it carries no estimation error.
+  double dof_meas = std::numeric_limits<double>::infinity();
+  double dof_seed = std::numeric_limits<double>::infinity();
+  double dof_input = std::numeric_limits<double>::infinity();
 };
 
-/// Sets o.input_predictions and o.u_input, their sample standard deviation. At least 2 values,
-/// all finite (InputError otherwise).
+/// Sets o.input_predictions, o.u_input, their sample standard deviation, and o.dof_input = K - 1.
+/// At least 2 values, all finite (InputError otherwise).
 void set_input_predictions(Observation& o, std::vector<double> predictions);
 
 /// A named set of observations (indices into the observation vector, ascending). Groups may

@@ -26,6 +26,22 @@
 //   chi2_b = e_b^T C_b^-1 e_b  on  N_b degrees of freedom,                              (Eq. 3b)
 // which says where a significant global test sees its gap when no group mean does (a pattern
 // within an experiment that averages out over a group). Their p are Holm-adjusted over the blocks.
+//
+// Estimated components (docs/diagnosis.md, "Estimated uncertainties"; Eq. 3c). u_seed from R
+// replicas, u_meas from n repeats and u_input from K sets are sample estimates with R - 1, n - 1
+// and K - 1 degrees of freedom (Observation::dof_*), so z is not normal and chi2 is not
+// chi-square: with 4 replicas z is close to Student's t on 3 dof, Pr(|t| > 2.94) = 0.06 where
+// the normal says 0.003. Where any component is estimated, the p of the global test, of the
+// blocks and of the groups come from a parametric bootstrap of the null hypothesis instead: M
+// draws (GapOptions::null_draws, seeded) of
+//   e* ~ N(0, C),   u*^2 = u^2 chi2_nu / nu for each estimated u (one chi2 per observation
+//   and component; for u_input K new sets drawn from N(P_mean, A), shared by the block),
+//   C* = Eq. 1 of the u*,   chi2* = e*^T C*^-1 e*,  chi2*_b likewise,  z*_g = w^T e* / sqrt(w^T C*
+//   w)
+// and p = (1 + #{chi2* >= chi2}) / (1 + M) (for a group, #{|z*_g| >= |z_g|}). The statistic is
+// nearly pivotal (its distribution hardly depends on the true u), so the plug-in of C is a small
+// error; the draws treat the estimation errors of different observations as independent, which
+// holds for chroma readings and less for one run's E_T and its segments.            (Eq. 3c)
 #include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
@@ -43,6 +59,10 @@ struct GapOptions {
   double alpha = 0.05;
   /// |D| at or below this uses the absolute error (s = 1) instead of the relative one; >= 0.
   double absolute_below = 0.0;
+  /// Draws of Eq. 3c's bootstrap where components are estimated (>= 100: a Holm step over 14
+  /// groups at 5 % needs p resolved to about 1 / 300), and its seed.
+  std::size_t null_draws = 4000;
+  std::uint64_t null_seed = 20261222;
 };
 
 struct GroupGap {
@@ -86,6 +106,8 @@ struct GapSummary {
   /// "no_significant_gap" (p_global >= alpha) or "not_explained" (part 1 alone explains nothing;
   /// part 2's effects may, scoring.hpp's final_verdict).
   std::string verdict;
+  /// Where the p come from: reference_text(...) of the observations and options.
+  std::string reference;
 };
 
 /// s_i of the header: |D| above options.absolute_below, else 1.
@@ -107,6 +129,22 @@ GroupGap group_gap(const std::vector<Observation>& observations, const Group& gr
 GlobalTest global_test(const std::vector<Observation>& observations,
                        const GapOptions& options = {});
 
+/// True when some observation has an estimated component: a finite dof_meas, dof_seed or
+/// dof_input with that uncertainty > 0.
+bool has_estimated_components(const std::vector<Observation>& observations);
+
+/// "chi-square and normal distributions (every uncertainty known)" or "parametric bootstrap of
+/// M draws (estimated uncertainties, Eq. 3c)".
+std::string reference_text(const std::vector<Observation>& observations,
+                           const GapOptions& options = {});
+
+/// Eq. 3c: replaces the p of `gaps` (group_gap of `groups`, in order), and, when `global` is
+/// given, of the global test and its blocks, by the parametric bootstrap. Does nothing when no
+/// component is estimated. p_holm and significant are left to the caller.
+void bootstrap_p_values(const std::vector<Observation>& observations,
+                        const std::vector<Group>& groups, const GapOptions& options,
+                        std::vector<GroupGap>& gaps, GlobalTest* global);
+
 /// Holm's (1979) step-down adjusted p-values, in the input's order: with p sorted ascending,
 /// p_holm_(i) = max_{j <= i} min(1, (m - j + 1) p_(j)). Rejecting where p_holm < alpha is Holm's
 /// procedure; ties keep their input order.
@@ -121,8 +159,8 @@ GapSummary compute_gap(const std::vector<Observation>& observations,
 nlohmann::json to_json(const GroupGap& g);
 /// {"block", "chi2", "dof", "p", "p_holm", "significant"}.
 nlohmann::json to_json(const BlockTest& b);
-/// {"alpha", "chi2", "dof", "p_global", "significant_global", "verdict", "groups": [...],
-/// "blocks": [...]}.
+/// {"alpha", "chi2", "dof", "p_global", "significant_global", "verdict", "reference",
+/// "groups": [...], "blocks": [...]}.
 nlohmann::json to_json(const GapSummary& s);
 
 /// Sample standard deviation (n - 1 in the denominator) of at least 2 values; InputError otherwise.
