@@ -37,9 +37,10 @@ root=$(cd "$(dirname "$0")/../.." && pwd)
 demcal=${DEMCAL:-$root/build/bin/demcal}
 work=${DEMCAL_BENCH_WORK:-$root/out/bench_diagnosis}
 jobs=${DEMCAL_BENCH_JOBS:-2}
-# Seeds per predicted condition: u_seed is a sample sd, and from 2 replicas it is too uncertain
-# for a test without u_num (the null case alarmed at p < 0.05 with 2).
-replicas=${DEMCAL_BENCH_REPLICAS:-4}
+# Seeds per predicted condition: u_seed is a sample sd with replicas - 1 degrees of freedom,
+# which the tests account for (docs/diagnosis.md, "Estimated uncertainties"): with 4 replicas
+# they keep their level but miss gaps of several u_seed; with 8 they are at alpha and sharp.
+replicas=${DEMCAL_BENCH_REPLICAS:-8}
 cases_dir=${DEMCAL_BENCH_CASES:-$root/bench/diagnosis/cases}
 mkdir -p "$work"
 cases=("$@")
