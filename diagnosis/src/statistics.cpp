@@ -257,6 +257,7 @@ void bootstrap_p_values(const std::vector<Observation>& observations,
     rows[it->second].push_back(i);
   }
   const std::size_t nb = names.size();
+  DEMCAL_ASSERT(!global || global->blocks.size() == nb, "a global test of other blocks");
   std::vector<std::vector<Observation>> blocks(nb);
   std::vector<Eigen::MatrixXd> lower(nb);
   for (std::size_t b = 0; b < nb; ++b) {
@@ -268,7 +269,7 @@ void bootstrap_p_values(const std::vector<Observation>& observations,
                            "\" is not positive definite (run global_test first)");
     lower[b] = llt.matrixL();
   }
-  // Each group's members as (block, row) and its observed |z|.
+  // Each group's members as (block, row).
   std::vector<std::vector<std::pair<std::size_t, std::size_t>>> members(groups.size());
   for (std::size_t g = 0; g < groups.size(); ++g)
     for (std::size_t m : groups[g].members)
@@ -340,7 +341,6 @@ void bootstrap_p_values(const std::vector<Observation>& observations,
   for (std::size_t g = 0; g < groups.size(); ++g)
     gaps[g].p = (1.0 + static_cast<double>(exceed_group[g])) / m1;
   if (global) {
-    DEMCAL_ASSERT(global->blocks.size() == nb, "a global test of other blocks");
     global->p = (1.0 + static_cast<double>(exceed_global)) / m1;
     for (std::size_t b = 0; b < nb; ++b)
       global->blocks[b].p = (1.0 + static_cast<double>(exceed_block[b])) / m1;
