@@ -66,61 +66,7 @@ void check_arguments(double a, double x) {
                          ", x = " + fmt_g(x) + ")");
 }
 
-// The continued fraction of I_x(a, b) (NR Eq. 6.4.5), by the modified Lentz method: the odd terms
-// d_(2m+1) = -(a + m)(a + b + m) x / ((a + 2m)(a + 2m + 1)) and the even ones
-// d_(2m) = m (b - m) x / ((a + 2m - 1)(a + 2m)); converges fast for x < (a + 1) / (a + b + 2).
-double beta_continued_fraction(double x, double a, double b) {
-  const double qab = a + b, qap = a + 1.0, qam = a - 1.0;
-  double c = 1.0, d = 1.0 - qab * x / qap;
-  if (std::abs(d) < kTiny) d = kTiny;
-  d = 1.0 / d;
-  double h = d;
-  for (int m = 1; m < kMaxTerms; ++m) {
-    const double m2 = 2.0 * m;
-    double an = m * (b - m) * x / ((qam + m2) * (a + m2));
-    d = 1.0 + an * d;
-    if (std::abs(d) < kTiny) d = kTiny;
-    c = 1.0 + an / c;
-    if (std::abs(c) < kTiny) c = kTiny;
-    d = 1.0 / d;
-    h *= d * c;
-    an = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
-    d = 1.0 + an * d;
-    if (std::abs(d) < kTiny) d = kTiny;
-    c = 1.0 + an / c;
-    if (std::abs(c) < kTiny) c = kTiny;
-    d = 1.0 / d;
-    const double delta = d * c;
-    h *= delta;
-    if (std::abs(delta - 1.0) < kEps) return h;
-  }
-  throw InvariantError("incomplete beta continued fraction did not converge for a = " + fmt_g(a) +
-                       ", b = " + fmt_g(b) + ", x = " + fmt_g(x));
-}
-
 } // namespace
-
-double regularized_beta(double x, double a, double b) {
-  if (!(a > 0.0) || !(b > 0.0) || !std::isfinite(a) || !std::isfinite(b) || !(x >= 0.0) ||
-      !(x <= 1.0))
-    throw InvariantError("incomplete beta needs a, b > 0 finite and x in [0, 1] (a = " + fmt_g(a) +
-                         ", b = " + fmt_g(b) + ", x = " + fmt_g(x) + ")");
-  if (x == 0.0 || x == 1.0) return x;
-  // x^a (1 - x)^b / (a B(a, b)), the prefactor of Eq. 6.4.5, in logarithms.
-  const double front = std::exp(std::lgamma(a + b) - std::lgamma(a) - std::lgamma(b) +
-                                a * std::log(x) + b * std::log1p(-x));
-  if (x < (a + 1.0) / (a + b + 2.0)) return front * beta_continued_fraction(x, a, b) / a;
-  return 1.0 - front * beta_continued_fraction(1.0 - x, b, a) / b;
-}
-
-double student_t_two_sided_p(double t, double dof) {
-  if (std::isnan(t) || !(dof > 0.0))
-    throw InvariantError("Student's t p-value needs a number and dof > 0 (t = " + fmt_g(t) +
-                         ", dof = " + fmt_g(dof) + ")");
-  if (std::isinf(dof)) return normal_two_sided_p(t);
-  if (std::isinf(t)) return 0.0;
-  return regularized_beta(dof / (dof + t * t), 0.5 * dof, 0.5);
-}
 
 double regularized_gamma_p(double a, double x) {
   check_arguments(a, x);

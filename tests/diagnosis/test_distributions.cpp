@@ -2,8 +2,6 @@
 // portable random numbers against closed forms and published values.
 #include <catch2/catch.hpp>
 #include <cmath>
-#include <limits>
-#include <numbers>
 #include <random>
 #include <vector>
 
@@ -124,31 +122,9 @@ TEST_CASE("portable uniform and normal draws", "[random]") {
   CHECK(std::abs(sum2 / n - 1.0) < 4.0 * std::sqrt(2.0 / n));
 }
 
-TEST_CASE("incomplete beta, Student's t and chi-square deviates", "[unit]") {
-  // I_x(1, 1) = x; I_x(a, 1) = x^a; I_x(1, b) = 1 - (1 - x)^b.
-  CHECK(regularized_beta(0.3, 1.0, 1.0) == Approx(0.3).epsilon(1e-14));
-  CHECK(regularized_beta(0.7, 2.5, 1.0) == Approx(std::pow(0.7, 2.5)).epsilon(1e-13));
-  CHECK(regularized_beta(0.2, 1.0, 3.5) == Approx(1.0 - std::pow(0.8, 3.5)).epsilon(1e-13));
-  // Symmetry I_x(a, b) = 1 - I_(1-x)(b, a) on both sides of the switch point.
-  CHECK(regularized_beta(0.9, 3.0, 7.0) + regularized_beta(0.1, 7.0, 3.0) ==
-        Approx(1.0).epsilon(1e-14));
-  // t with 1 dof is Cauchy: Pr(|T| >= t) = 1 - (2 / pi) atan(t).
-  CHECK(student_t_two_sided_p(1.0, 1.0) == Approx(0.5).epsilon(1e-13));
-  CHECK(student_t_two_sided_p(3.0, 1.0) ==
-        Approx(1.0 - 2.0 / std::numbers::pi * std::atan(3.0)).epsilon(1e-13));
-  // t with 2 dof: Pr(|T| >= t) = 1 - t / sqrt(2 + t^2).
-  CHECK(student_t_two_sided_p(2.5, 2.0) == Approx(1.0 - 2.5 / std::sqrt(8.25)).epsilon(1e-13));
-  // 3 dof: Pr(|T| >= t) = 1 - (2 / pi) (atan(u) + u / (1 + u^2)), u = t / sqrt(3); tabulated
-  // t_(0.975, 3) = 3.182446 gives 0.05.
-  const double u = 2.0 / std::sqrt(3.0);
-  CHECK(student_t_two_sided_p(-2.0, 3.0) ==
-        Approx(1.0 - 2.0 / std::numbers::pi * (std::atan(u) + u / (1.0 + u * u))).epsilon(1e-13));
-  CHECK(student_t_two_sided_p(3.182446305284263, 3.0) == Approx(0.05).epsilon(1e-9));
-  // Infinite dof is the normal; many dof approach it.
-  CHECK(student_t_two_sided_p(1.959963984540054, std::numeric_limits<double>::infinity()) ==
-        Approx(0.05).epsilon(1e-12));
-  CHECK(student_t_two_sided_p(1.959963984540054, 1e7) == Approx(0.05).epsilon(1e-6));
-  // chi-square deviates: mean dof and variance 2 dof within 4 standard errors, reproducible.
+TEST_CASE("chi-square deviates", "[random]") {
+  // Mean dof and variance 2 dof within 4 standard errors (the sample variance of chi2_3, whose
+  // kurtosis is 3 + 12 / 3, has the standard error 6 sqrt(6 / n)); reproducible.
   std::mt19937_64 rng(11), again(11);
   double sum = 0.0, sum2 = 0.0;
   const int n = 20000;
@@ -160,5 +136,5 @@ TEST_CASE("incomplete beta, Student's t and chi-square deviates", "[unit]") {
   }
   const double mean = sum / n, var = sum2 / n - mean * mean;
   CHECK(std::abs(mean - 3.0) < 4.0 * std::sqrt(6.0 / n));
-  CHECK(std::abs(var - 6.0) < 4.0 * 6.0 * std::sqrt(2.0 / n) * 2.0);
+  CHECK(std::abs(var - 6.0) < 4.0 * 6.0 * std::sqrt(6.0 / n));
 }

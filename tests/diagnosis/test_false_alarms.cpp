@@ -12,6 +12,7 @@
 #include "demcal/diagnosis/distributions.hpp"
 #include "demcal/diagnosis/observations.hpp"
 #include "demcal/diagnosis/statistics.hpp"
+#include "demcal/surrogate/distributions.hpp"
 #include "helpers.hpp"
 
 using namespace demcal::diagnosis;
@@ -389,7 +390,7 @@ TEST_CASE("Eq. 3c for one observation is Student's t", "[dof]") {
   GapOptions opt;
   opt.null_draws = 20000;
   const GapSummary s = compute_gap({o}, {{"one", {0}}}, opt);
-  const double p = student_t_two_sided_p(2.5, 3.0);
+  const double p = demcal::surrogate::student_t_two_sided_p(2.5, 3.0);
   CHECK(s.groups[0].z == Approx(2.5));
   CHECK(std::abs(s.groups[0].p - p) < 4.0 * std::sqrt(p * (1 - p) / 20000));
   // chi2 = z^2 on 1 observation: the same tail.

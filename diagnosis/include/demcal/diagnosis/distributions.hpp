@@ -5,11 +5,7 @@
 // The regularized incomplete gamma functions follow Numerical Recipes (Press et al. 2007, section
 // 6.2): P(a, x) by its series for x < a + 1 (Eq. 6.2.5), Q(a, x) = 1 - P(a, x) by its continued
 // fraction, evaluated with the modified Lentz method, otherwise (Eq. 6.2.7); each is computed
-// directly where it converges fast, so neither is 1 minus a rounded number near 1. The regularized
-// incomplete beta function follows the same book (section 6.4, Eq. 6.4.5): its continued fraction
-// by the modified Lentz method, for x below (a + 1) / (a + b + 2) directly and above it through
-// I_x(a, b) = 1 - I_(1-x)(b, a); Student's t survival function is the incomplete beta function of
-// its argument (Eq. 6.14.11).
+// directly where it converges fast, so neither is 1 minus a rounded number near 1.
 #include <cstdint>
 #include <random>
 
@@ -27,13 +23,6 @@ double chi2_survival(double x, double dof);
 /// The x with chi2_survival(x, dof) = alpha, alpha in (0, 1), found by bisection on
 /// chi2_survival (the survival function is strictly decreasing), to a relative 1e-14.
 double chi2_upper_quantile(double alpha, double dof);
-
-/// I_x(a, b), the regularized incomplete beta function; a, b > 0 finite, x in [0, 1].
-double regularized_beta(double x, double a, double b);
-
-/// Two-sided p-value of Student's t with dof > 0 degrees of freedom: Pr(|T| >= |t|) =
-/// I_(dof / (dof + t^2))(dof / 2, 1 / 2). dof = +inf is the normal's normal_two_sided_p.
-double student_t_two_sided_p(double t, double dof);
 
 /// A chi-square deviate with `dof` degrees of freedom, a positive integer: the sum of dof squared
 /// standard_normal draws (portable, like standard_normal).
