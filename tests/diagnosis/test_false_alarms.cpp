@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <numeric>
 #include <random>
 #include <string>
 #include <vector>
@@ -285,14 +286,12 @@ std::vector<Observation> draw_replicas(const std::vector<Observation>& t, int re
     const double sigma = o.u_seed;
     const auto [zi, zn] = shared.at(o.block);
     const double truth = o.predicted;
-    double sum = 0.0, sum2 = 0.0;
-    for (int r = 0; r < replicas; ++r) {
-      const double v = truth + sigma * standard_normal(rng);
-      sum += v;
-      sum2 += v * v;
-    }
-    const double n = replicas, mean = sum / n;
-    const double sd = std::sqrt(std::max(0.0, (sum2 - n * mean * mean) / (n - 1.0)));
+    std::vector<double> runs;
+    for (int r = 0; r < replicas; ++r)
+      runs.push_back(truth + sigma * standard_normal(rng));
+    const double n = replicas;
+    const double mean = std::accumulate(runs.begin(), runs.end(), 0.0) / n;
+    const double sd = replica_sd(runs);
     o.measured = truth + o.u_meas * standard_normal(rng) + sigma * standard_normal(rng);
     o.predicted = mean + o.u_input * zi + o.u_num * zn;
     o.u_seed = sd * std::sqrt(1.0 + 1.0 / n);
