@@ -279,10 +279,12 @@ void bootstrap_p_values(const std::vector<Observation>& observations,
   std::mt19937_64 rng(options.null_seed);
   std::vector<Eigen::VectorXd> e(nb);
   std::vector<Eigen::MatrixXd> c(nb);
+  // The drawn observations, allocated once: a draw rewrites only their uncertainties.
+  std::vector<std::vector<Observation>> drawn = blocks;
   for (std::size_t draw = 0; draw < options.null_draws; ++draw) {
     double chi2 = 0.0;
     for (std::size_t b = 0; b < nb; ++b) {
-      std::vector<Observation> star = blocks[b];
+      std::vector<Observation>& star = drawn[b];
       // e* ~ N(0, C_b).
       Eigen::VectorXd z(static_cast<Eigen::Index>(star.size()));
       for (Eigen::Index i = 0; i < z.size(); ++i)
@@ -292,11 +294,13 @@ void bootstrap_p_values(const std::vector<Observation>& observations,
       // block: one draw is one set for every member); without, one chi2 factor per block.
       std::vector<double> xi;
       double factor = -1.0;
-      for (Observation& o : star) {
-        o.u_meas = redraw(o.u_meas, o.dof_meas, rng);
-        o.u_seed = redraw(o.u_seed, o.dof_seed, rng);
-        if (!estimated(o.u_input, o.dof_input)) continue;
-        const std::size_t k_sets = o.input_predictions.size();
+      for (std::size_t i = 0; i < star.size(); ++i) {
+        const Observation& from = blocks[b][i];
+        Observation& o = star[i];
+        o.u_meas = redraw(from.u_meas, from.dof_meas, rng);
+        o.u_seed = redraw(from.u_seed, from.dof_seed, rng);
+        if (!estimated(from.u_input, from.dof_input)) continue;
+        const std::size_t k_sets = from.input_predictions.size();
         if (k_sets >= 2) {
           if (xi.empty())
             for (std::size_t q = 0; q < k_sets * k_sets; ++q)
@@ -304,12 +308,12 @@ void bootstrap_p_values(const std::vector<Observation>& observations,
           DEMCAL_ASSERT(xi.size() == k_sets * k_sets,
                         "block \"" + names[b] + "\" with input predictions of different counts");
           const double mean =
-              std::accumulate(o.input_predictions.begin(), o.input_predictions.end(), 0.0) /
+              std::accumulate(from.input_predictions.begin(), from.input_predictions.end(), 0.0) /
               static_cast<double>(k_sets);
           std::vector<double> fresh(k_sets, mean);
           for (std::size_t k = 0; k < k_sets; ++k)
             for (std::size_t j = 0; j < k_sets; ++j)
-              fresh[k] += (o.input_predictions[j] - mean) * xi[k * k_sets + j] /
+              fresh[k] += (from.input_predictions[j] - mean) * xi[k * k_sets + j] /
                           std::sqrt(static_cast<double>(k_sets - 1));
           set_input_predictions(o, std::move(fresh));
         } else {
@@ -317,7 +321,7 @@ void bootstrap_p_values(const std::vector<Observation>& observations,
             const int k = static_cast<int>(o.dof_input);
             factor = std::sqrt(chi2_deviate(rng, k) / static_cast<double>(k));
           }
-          o.u_input *= factor;
+          o.u_input = from.u_input * factor;
         }
       }
       c[b] = relative_covariance(star, options);
