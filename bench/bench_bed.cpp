@@ -2,6 +2,8 @@
 // of timed steps of the static bed, at 1 and 2 threads in the same process. Prints particle-steps
 // per second; the bench script (bench/run_bed.sh) prints LIGGGHTS beside it.
 //   demcal_bench_bed SCENARIO.json [settle_seconds] [timed_steps] [threads...]
+// DEMCAL_BENCH_SETTLED=FILE times the bed of that checkpoint (written by an earlier run of the same
+// scenario, e.g. by another build in the same script) instead of settling it again.
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -28,18 +30,22 @@ int main(int argc, char** argv) {
 
   Scenario sc = load_scenario(argv[1]);
   sc.setup.threads = threads.back();
-  Simulation sim(sc.setup);
-  const auto t0 = std::chrono::steady_clock::now();
-  RunSummary s = sim.run(settle);
-  const double settle_wall =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::printf("settle: %s, %ld steps, %.1f s wall, KE %.3e J, contacts %zu, %zu particles\n",
-              to_string(s.status), s.steps, settle_wall, s.energies.kinetic, sim.contact_count(),
-              sim.particles().size());
-  if (s.status != RunStatus::completed) return 1;
-  // The same settled bed is timed at each thread count: a checkpoint restores it exactly.
-  const std::string checkpoint = "bench_bed_settled.bin";
-  sim.save_checkpoint(checkpoint);
+  const char* settled = std::getenv("DEMCAL_BENCH_SETTLED");
+  const std::string checkpoint = settled ? settled : "bench_bed_settled.bin";
+  if (!settled) {
+    Simulation sim(sc.setup);
+    const auto t0 = std::chrono::steady_clock::now();
+    RunSummary s = sim.run(settle);
+    const double settle_wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("settle: %s, %ld steps, %.1f s wall, KE %.3e J, contacts %zu, %zu particles, "
+                "%zu listed pairs\n",
+                to_string(s.status), s.steps, settle_wall, s.energies.kinetic, sim.contact_count(),
+                sim.particles().size(), sim.neighbor_list().pairs());
+    if (s.status != RunStatus::completed) return 1;
+    // The same settled bed is timed at each thread count: a checkpoint restores it exactly.
+    sim.save_checkpoint(checkpoint);
+  }
   for (int t : threads) {
     SimulationSetup st = sc.setup;
     st.threads = t;
@@ -53,7 +59,7 @@ int main(int argc, char** argv) {
     const double rate =
         static_cast<double>(timed_sim.particles().size()) * static_cast<double>(r.steps) / wall;
     std::printf(
-        "demcal threads=%d steps=%ld wall=%.3f s particle-steps/s=%.3e rebuilds=%ld KE=%.3e\n", t,
+        "demcal threads=%d steps=%ld wall=%.3f s particle-steps/s=%.3e rebuilds=%ld KE=%.17e\n", t,
         r.steps, wall, rate, r.neighbor_builds, r.energies.kinetic);
   }
   return 0;

@@ -19,6 +19,7 @@
 // blocks and the blocks in order, so the totals, like the forces, do not depend on the threads.
 #include <algorithm>
 #include <cmath>
+#include <concepts>
 #include <cstdint>
 #include <cstdlib>
 #include <limits>
@@ -59,6 +60,17 @@ struct BudgetSlot {
     n = -n;
   }
 };
+
+/// A law whose eval, History and ContactForce are templates over the real type (lanes.hpp), with
+/// load and store of a lane group's histories: the kernel runs its touching pairs in lanes.
+template <class Law>
+concept LanesLaw = requires(const typename Law::History* h, const std::uint32_t* k) {
+  { Law::load(h, k) } -> std::same_as<typename Law::template HistoryL<Lanes>>;
+};
+
+/// The history of one contact (R = double) or of a lane group (Lanes) of Law.
+template <class Law, class R> struct HistoryOf { using type = typename Law::template HistoryL<R>; };
+template <class Law> struct HistoryOf<Law, double> { using type = typename Law::History; };
 
 template <class... Laws> class ForceKernelT final : public ForceKernel {
 public:
@@ -156,6 +168,7 @@ public:
     }
     carry_walls(old_walls, new_walls, order);
     partition_dirty_ = true;
+    touched_stale_ = true;
   }
 
   void remap_walls(const WallNearList& old_walls, const WallNearList& new_walls) override {
@@ -256,6 +269,7 @@ public:
         !get(in, end, wb_open_) || !get(in, end, mb_))
       throw InputError("checkpoint truncated in the contact histories");
     partition_dirty_ = true;
+    touched_stale_ = true;
   }
 
   std::string signature() const override {
@@ -343,6 +357,18 @@ private:
     std::vector<std::vector<std::uint32_t>> wall_list, mesh_list;
     std::vector<std::uint8_t> wall_served;
   };
+
+  /// Rows per chunk of pair_rows' two passes: enough touching pairs to fill the lanes of each
+  /// material pair, few enough that the chunk's data stays in L1.
+  static constexpr std::size_t kRowChunk = 64;
+  /// Material pairs (materials squared) that a chunk groups its touching pairs by; beyond, one
+  /// pair at a time.
+  static constexpr std::size_t kMaxGroups = 16;
+  /// Entry of a material pair in the parameter tables.
+  static std::size_t pair_index(const Particles& p, std::uint32_t i, std::uint32_t j,
+                                std::size_t nm) {
+    return material(p, i) * nm + material(p, j);
+  }
 
   /// Sphere i's values that the pair body reads once per row.
   struct Row {
@@ -563,10 +589,8 @@ private:
                    typename Law::History* hist, BudgetSlot* pb, std::uint8_t* open,
                    EnergyLedger& acc) {
     const std::uint32_t j = L.j[k];
-    const Vec3 d = p.x[j] - a.x;
     const double rsum = a.r + p.r[j];
-    const double d2 = norm2(d);
-    if (d2 >= rsum * rsum) {
+    if (norm2(p.x[j] - a.x) >= rsum * rsum) {
       hist[k] = typename Law::History{};
       pf[k] = PairForce{};
       if constexpr (B) {
@@ -577,28 +601,60 @@ private:
       }
       return;
     }
-    const double dist = std::sqrt(d2);
-    const double delta = rsum - dist;
-    const Vec3 nrm = d * (1.0 / dist);
-    const double rci = a.r - 0.5 * delta, rcj = p.r[j] - 0.5 * delta;
-    const Vec3 wj = p.w[j];
-    const Vec3 vrel = a.v - p.v[j] + cross(a.w * rci + wj * rcj, nrm);
-    const double mj = p.m[j];
-    const ContactKinematics c{delta, nrm, vrel, a.r * p.r[j] / rsum, a.m * mj / (a.m + mj), dt};
-    const typename Law::Params& prm = row[static_cast<std::size_t>(p.material[j])];
-    const ContactForce cf = Law::eval(prm, c, hist[k]);
-    const Vec3 nxf = cross(nrm, cf.f);
-    const Vec3 wrel = a.w - wj;
-    const Vec3 mr =
-        rolling_torque(prm.mu_r, cf.fn, c.Rstar, wrel, 1.0 / (a.inv_i + p.inv_i[j]), dt);
-    pf[k] = PairForce{cf.f, nxf * rci + mr, nxf * rcj - mr};
+    const PairIn<double> in{a.x, p.x[j], a.v, p.v[j], a.w,     p.w[j],
+                            a.r, p.r[j], a.m, p.m[j], a.inv_i, p.inv_i[j]};
+    const PairOut<double> o =
+        contact<Law, double>(row[static_cast<std::size_t>(p.material[j])], in, dt, hist[k]);
+    pf[k] = PairForce{o.cf.f, o.ti, o.tj};
     if constexpr (B) {
-      book<Law>(pb[k], cf, c, a.v - p.v[j], a.w * rci + wj * rcj, mr, wrel, acc);
+      book<Law>(pb[k], o.cf, o.c, a.v - p.v[j], a.w * o.rci + p.w[j] * o.rcj, o.mr, o.wrel, acc);
       open[k] = 1;
     }
   }
 
+  /// The two spheres of a touching pair (|x_j - x_i| < r_i + r_j), one pair or one per lane.
+  template <class R> struct PairIn {
+    V3<R> xi, xj, vi, vj, wi, wj;
+    R ri, rj, mi, mj, inv_ii, inv_ij;
+  };
+  /// A touching pair's kinematics and law result, and the torques on i and j.
+  template <class R> struct PairOut {
+    ContactKinematicsT<R> c;
+    ContactForceT<R> cf;
+    V3<R> wrel, mr, ti, tj;
+    R rci, rcj; // lever arms r - delta/2 of i and j [m]
+  };
+
+  /// The contact of a touching pair (R = double) or of a lane of them (R = Lanes, with a law
+  /// whose eval is a template over R): ContactKinematics, the law, rolling resistance.
+  template <class Law, class R>
+  [[gnu::always_inline]] static PairOut<R>
+  contact(const typename Law::Params& prm, const PairIn<R>& in, double dt,
+          typename HistoryOf<Law, R>::type& h) requires(std::is_same_v<R, double> ||
+                                                        LanesLaw<Law>) {
+    const V3<R> d = in.xj - in.xi;
+    const R rsum = in.ri + in.rj;
+    const R dist = sqrt_of(norm2(d));
+    const R delta = rsum - dist;
+    const V3<R> nrm = d * (1.0 / dist);
+    const R rci = in.ri - 0.5 * delta, rcj = in.rj - 0.5 * delta;
+    const V3<R> vrel = in.vi - in.vj + cross(in.wi * rci + in.wj * rcj, nrm);
+    const ContactKinematicsT<R> c{
+        delta, nrm, vrel, in.ri * in.rj / rsum, in.mi * in.mj / (in.mi + in.mj), dt};
+    const ContactForceT<R> cf = Law::eval(prm, c, h);
+    const V3<R> nxf = cross(nrm, cf.f);
+    const V3<R> wrel = in.wi - in.wj;
+    const V3<R> mr =
+        rolling_torque(prm.mu_r, cf.fn, c.Rstar, wrel, R(1.0) / (in.inv_ii + in.inv_ij), dt);
+    return {c, cf, wrel, mr, nxf * rci + mr, nxf * rcj - mr, rci, rcj};
+  }
+
   /// All pairs, row by row: the loop of a run whose particle pairs all use Law.
+  /// A law whose eval is a template over the real type (LanesLaw) runs without the energy budget
+  /// in two passes per chunk of kRowChunk rows: the first clears the listed pairs that are apart
+  /// and lists the touching ones (row, list index), grouped by material pair; the second runs
+  /// those kLanes at a time (lanes.hpp), the last few of a group one by one. Every pair writes
+  /// only its own slots, and a lane computes what the scalar code does, bit for bit.
   template <class Law, bool B> void pair_rows(EngineState& s) {
     const Particles& p = s.p;
     const std::size_t n = p.size();
@@ -608,17 +664,147 @@ private:
     LawState<Law>& ls = of<Law>();
     typename Law::History* hist = ls.ph.data();
     const typename Law::Params* prm = ls.pp.data();
-    BudgetSlot* pb = pb_.data();
-    std::uint8_t* open = pb_open_.data();
-    EnergyLedger* rb = row_budget_.data();
+    if constexpr (!B && LanesLaw<Law>) {
+      touch_row_.resize(2 * L.pairs());
+      touch_pair_.resize(2 * L.pairs());
+      // After a rebuild (or a checkpoint load, or another loop's step) no slot is known to be
+      // clear: every apart pair clears its slots once.
+      if (touched_.size() != L.pairs() || touched_stale_) {
+        touched_.assign(L.pairs(), 1);
+        pair_row_.resize(L.pairs());
+        for (std::size_t i = 0; i < n; ++i)
+          std::fill(pair_row_.begin() + L.offset[i], pair_row_.begin() + L.offset[i + 1],
+                    static_cast<std::uint32_t>(i));
+      }
+      touched_stale_ = false;
+      std::uint8_t* touched = touched_.data();
+      const std::size_t chunks = (n + kRowChunk - 1) / kRowChunk;
+#pragma omp parallel for schedule(dynamic, 1) if (n >= kParallelMin)
+      for (std::size_t c = 0; c < chunks; ++c)
+        pair_chunk<Law>(p, L, prm, c, dt, pf, hist, touched);
+    } else {
+      touched_stale_ = true;
+      BudgetSlot* pb = pb_.data();
+      std::uint8_t* open = pb_open_.data();
+      EnergyLedger* rb = row_budget_.data();
 #pragma omp parallel for schedule(dynamic, 256) if (n >= kParallelMin)
-    for (std::size_t i = 0; i < n; ++i) {
-      const Row a{p.x[i], p.v[i], p.w[i], p.r[i], p.m[i], p.inv_i[i]};
-      const typename Law::Params* row = prm + material(p, i) * nm_;
-      [[maybe_unused]] EnergyLedger acc{};
-      for (std::uint32_t k = L.offset[i]; k < L.offset[i + 1]; ++k)
-        pair<Law, B>(p, L, a, row, k, dt, pf, hist, pb, open, acc);
-      if constexpr (B) rb[i] = acc;
+      for (std::size_t i = 0; i < n; ++i) {
+        const Row a{p.x[i], p.v[i], p.w[i], p.r[i], p.m[i], p.inv_i[i]};
+        const typename Law::Params* row = prm + material(p, i) * nm_;
+        [[maybe_unused]] EnergyLedger acc{};
+        for (std::uint32_t k = L.offset[i]; k < L.offset[i + 1]; ++k)
+          pair<Law, B>(p, L, a, row, k, dt, pf, hist, pb, open, acc);
+        if constexpr (B) rb[i] = acc;
+      }
+    }
+  }
+
+  /// pair_rows' two passes over the rows of chunk c. The touching pairs are listed in the
+  /// chunk's share of the scratch (its list range, twice: as found, then grouped).
+  template <class Law>
+  void pair_chunk(const Particles& p, const NeighborList& L, const typename Law::Params* prm,
+                  std::size_t c, double dt, PairForce* pf, typename Law::History* hist,
+                  std::uint8_t* touched) {
+    const std::size_t n = p.size(), nm = nm_;
+    const std::size_t i_begin = c * kRowChunk, i_end = std::min(n, i_begin + kRowChunk);
+    const std::uint32_t first = L.offset[i_begin];
+    std::uint32_t* trow = touch_row_.data() + 2 * static_cast<std::size_t>(first);
+    std::uint32_t* tpair = touch_pair_.data() + 2 * static_cast<std::size_t>(first);
+    const std::uint32_t last = L.offset[i_end];
+    const std::uint32_t* prow = pair_row_.data();
+    const std::uint32_t* pj = L.j.data();
+    std::uint32_t found = 0;
+    // Whether a listed pair touches is not predictable, so every pair is listed and only a
+    // touching one counted. An apart pair's force slot and history stay cleared from the step it
+    // opened (touched holds the last step's answer), which rarely happens: its slots are not
+    // written again every step.
+    auto sort_pair = [&](std::uint32_t k, bool touches) {
+      trow[found] = prow[k];
+      tpair[found] = k;
+      found += touches ? 1u : 0u;
+      if (!touches && touched[k]) {
+        pf[k] = PairForce{};
+        hist[k] = typename Law::History{};
+      }
+      touched[k] = touches ? 1 : 0;
+    };
+    std::uint32_t kk = first;
+    for (; kk + kLanes <= last; kk += kLanes) {
+      const Vec3L<Lanes> d =
+          gather_lanes(p.x.data(), pj + kk) - gather_lanes(p.x.data(), prow + kk);
+      const Lanes rsum = gather_lanes(p.r.data(), prow + kk) + gather_lanes(p.r.data(), pj + kk);
+      const Lanes::mask_type touches = norm2(d) < rsum * rsum;
+      for (std::size_t l = 0; l < kLanes; ++l)
+        sort_pair(kk + static_cast<std::uint32_t>(l), touches[l]);
+    }
+    for (; kk < last; ++kk) {
+      const std::uint32_t i = prow[kk], j = pj[kk];
+      const double rsum = p.r[i] + p.r[j];
+      sort_pair(kk, norm2(p.x[j] - p.x[i]) < rsum * rsum);
+    }
+    // Groups of one material pair (one parameter set per lane group), each in list order.
+    std::uint32_t* grow = trow;
+    std::uint32_t* gpair = tpair;
+    std::uint32_t group_start[kMaxGroups + 1] = {};
+    std::size_t groups = 1;
+    group_start[1] = found;
+    if (nm > 1) {
+      const std::size_t ng = nm * nm;
+      groups = ng <= kMaxGroups ? ng : 0;
+      if (groups > 0) {
+        std::uint32_t count[kMaxGroups + 1] = {};
+        for (std::uint32_t q = 0; q < found; ++q)
+          ++count[1 + pair_index(p, trow[q], L.j[tpair[q]], nm)];
+        for (std::size_t g = 0; g < groups; ++g)
+          group_start[g + 1] = group_start[g] + count[g + 1];
+        std::uint32_t next[kMaxGroups];
+        std::copy(group_start, group_start + groups, next);
+        grow = trow + found;
+        gpair = tpair + found;
+        for (std::uint32_t q = 0; q < found; ++q) {
+          const std::uint32_t slot = next[pair_index(p, trow[q], L.j[tpair[q]], nm)]++;
+          grow[slot] = trow[q];
+          gpair[slot] = tpair[q];
+        }
+      }
+    }
+    auto one = [&](std::uint32_t q) {
+      const std::uint32_t i = grow[q], k = gpair[q], j = L.j[k];
+      const PairIn<double> in{p.x[i], p.x[j], p.v[i], p.v[j], p.w[i],     p.w[j],
+                              p.r[i], p.r[j], p.m[i], p.m[j], p.inv_i[i], p.inv_i[j]};
+      const PairOut<double> o = contact<Law, double>(prm[pair_index(p, i, j, nm)], in, dt, hist[k]);
+      pf[k] = PairForce{o.cf.f, o.ti, o.tj};
+    };
+    if (groups == 0) {
+      // More materials than the grouping table holds: one pair at a time.
+      for (std::uint32_t q = 0; q < found; ++q)
+        one(q);
+      return;
+    }
+    std::uint32_t jl[kLanes];
+    for (std::size_t g = 0; g < groups; ++g) {
+      std::uint32_t q = group_start[g];
+      const std::uint32_t end = group_start[g + 1];
+      for (; q + kLanes <= end; q += kLanes) {
+        const std::uint32_t* il = grow + q;
+        const std::uint32_t* kl = gpair + q;
+        for (std::size_t l = 0; l < kLanes; ++l)
+          jl[l] = L.j[kl[l]];
+        const PairIn<Lanes> in{gather_lanes(p.x.data(), il),     gather_lanes(p.x.data(), jl),
+                               gather_lanes(p.v.data(), il),     gather_lanes(p.v.data(), jl),
+                               gather_lanes(p.w.data(), il),     gather_lanes(p.w.data(), jl),
+                               gather_lanes(p.r.data(), il),     gather_lanes(p.r.data(), jl),
+                               gather_lanes(p.m.data(), il),     gather_lanes(p.m.data(), jl),
+                               gather_lanes(p.inv_i.data(), il), gather_lanes(p.inv_i.data(), jl)};
+        typename HistoryOf<Law, Lanes>::type h = Law::load(hist, kl);
+        const PairOut<Lanes> o =
+            contact<Law, Lanes>(prm[pair_index(p, il[0], jl[0], nm)], in, dt, h);
+        Law::store(hist, kl, h);
+        for (std::size_t l = 0; l < kLanes; ++l)
+          pf[kl[l]] = PairForce{lane(o.cf.f, l), lane(o.ti, l), lane(o.tj, l)};
+      }
+      for (; q < end; ++q)
+        one(q);
     }
   }
 
@@ -843,6 +1029,12 @@ private:
   std::vector<BudgetSlot> pb_, wb_, mb_;
   std::vector<std::uint8_t> pb_open_, wb_open_; // the slot holds a contact of the last step
   std::vector<EnergyLedger> row_budget_, block_budget_;
+  // pair_chunk's touching pairs of the step (row, list index), twice the list: found, grouped;
+  // whether each listed pair touched at its last step (1 where unknown: touched_stale_).
+  std::vector<std::uint32_t> touch_row_, touch_pair_;
+  std::vector<std::uint8_t> touched_;
+  bool touched_stale_ = true;
+  std::vector<std::uint32_t> pair_row_; // the row (sphere i) of each listed pair
 };
 
 } // namespace demcal::engine

@@ -54,8 +54,32 @@ struct Fingerprint {
   std::vector<double> state; // x, v, w of every particle in id order, then wall force and torque
 };
 
-Fingerprint run_bed(int threads) {
-  const Scenario sc = demcal::testing::parse(small_bed(threads));
+/// small_bed with a second material for half the spheres (stiffer, other friction): three
+/// material pairs, one parameter set each.
+json two_material_bed(int threads) {
+  json b = small_bed(threads);
+  b["materials"].push_back(
+      {{"name", "grain"}, {"youngs_modulus", 2e7}, {"poisson_ratio", 0.25}, {"density", 1500}});
+  b["interactions"].push_back({{"materials", {"powder", "grain"}},
+                               {"restitution", 0.4},
+                               {"friction", 0.3},
+                               {"rolling_friction", 0.05}});
+  b["interactions"].push_back({{"materials", {"grain", "grain"}},
+                               {"restitution", 0.6},
+                               {"friction", 0.7},
+                               {"rolling_friction", 0.2}});
+  json grain = b["generate"][0];
+  grain["material"] = "grain";
+  b["generate"][0]["count"] = 300;
+  grain["count"] = 300;
+  b["generate"].push_back(grain);
+  return b;
+}
+
+Fingerprint run_bed(int threads, bool energy_budget = false, bool two_materials = false) {
+  Scenario sc =
+      demcal::testing::parse(two_materials ? two_material_bed(threads) : small_bed(threads));
+  sc.setup.energy_budget = energy_budget;
   Simulation sim(sc.setup);
   const RunSummary s = sim.run(sc.duration);
   REQUIRE(s.status == RunStatus::completed);
@@ -93,6 +117,21 @@ TEST_CASE("Results are also bit-identical across thread counts (1 vs 2)",
   std::size_t differ = 0;
   for (std::size_t k = 0; k < a.state.size(); ++k)
     differ += a.state[k] != b.state[k];
+  CHECK(differ == 0);
+}
+
+TEST_CASE("The contact lanes give the scalar loop's bits", "[physics][determinism][lanes]") {
+  // Without the energy budget the touching Hertz-Mindlin pairs run in lanes (lanes.hpp); with it,
+  // one at a time. The budget only books work, so the two runs must agree bit for bit: positions,
+  // velocities, spins and the wall loads, after 8000 steps of a polydisperse, frictional bed with
+  // rolling resistance in a turning vessel.
+  // With two materials the touching pairs are grouped by material pair first.
+  const bool two = GENERATE(false, true);
+  const Fingerprint lanes = run_bed(2, false, two), scalar = run_bed(2, true, two);
+  REQUIRE(lanes.state.size() == scalar.state.size());
+  std::size_t differ = 0;
+  for (std::size_t k = 0; k < lanes.state.size(); ++k)
+    differ += lanes.state[k] != scalar.state[k];
   CHECK(differ == 0);
 }
 

@@ -16,20 +16,23 @@
 #include <string>
 #include <vector>
 
+#include "demcal/engine/lanes.hpp"
 #include "demcal/engine/material.hpp"
 #include "demcal/engine/vec3.hpp"
 
 namespace demcal::engine {
 
-/// Geometry and kinematics of one contact, as seen from body i.
-struct ContactKinematics {
-  double delta; // normal overlap [m], > 0
-  Vec3 n;       // unit normal from i towards j (or towards the wall)
-  Vec3 vrel;    // velocity of i's contact point relative to j's [m/s]
-  double Rstar; // effective radius R* = r_i r_j/(r_i + r_j) [m] (r_i at a wall)
-  double mstar; // effective mass m* = m_i m_j/(m_i + m_j) [kg] (m_i at a wall)
-  double dt;    // time step [s]
+/// Geometry and kinematics of one contact (R = double) or of one per lane (R = Lanes,
+/// lanes.hpp), as seen from body i.
+template <class R> struct ContactKinematicsT {
+  R delta;    // normal overlap [m], > 0
+  V3<R> n;    // unit normal from i towards j (or towards the wall)
+  V3<R> vrel; // velocity of i's contact point relative to j's [m/s]
+  R Rstar;    // effective radius R* = r_i r_j/(r_i + r_j) [m] (r_i at a wall)
+  R mstar;    // effective mass m* = m_i m_j/(m_i + m_j) [kg] (m_i at a wall)
+  double dt;  // time step [s]
 };
+using ContactKinematics = ContactKinematicsT<double>;
 
 /// Result of a law: the force on i (the force on j is its negative) and the normal load f_n
 /// (positive when repulsive) that the rolling-resistance torque scales with, plus the parts the
@@ -37,14 +40,15 @@ struct ContactKinematics {
 /// spring and dashpot forces, f = ft - n (fn_spring + fn_damp) [N], the tangential force ft [N]
 /// and the tangential dashpot's dissipation rate c_t |v_t|^2 while the contact sticks (0 while it
 /// slides, when the whole tangential loss counts as friction) [W].
-struct ContactForce {
-  Vec3 f;
-  double fn;
-  double fn_spring = 0.0;
-  double fn_damp = 0.0;
-  Vec3 ft{};
-  double pt_damp = 0.0;
+template <class R> struct ContactForceT {
+  V3<R> f;
+  R fn;
+  R fn_spring = R(0.0);
+  R fn_damp = R(0.0);
+  V3<R> ft{};
+  R pt_damp = R(0.0);
 };
+using ContactForce = ContactForceT<double>;
 
 /// Damping factor of the Tsuji-type dashpot, 2 sqrt(5/6) |ln e| / sqrt(ln^2 e + pi^2), so that
 /// c = factor * sqrt(m* S) with S the tangent stiffness (NOTES.md section 2). Limits: e = 1 gives
@@ -63,28 +67,28 @@ inline double dashpot_factor(double e) {
 /// S_t), and when |F_t| exceeds the Coulomb limit it is scaled to the limit and xi reset to
 /// -(F_t + c_t v_t)/S_t (sliding keeps no excess spring). Returns F_t on i; damp_power is the
 /// dashpot's dissipation rate c_t |v_t|^2 [W] while sticking and 0 while sliding.
-inline Vec3 tangential_spring(Vec3& xi_hist, const ContactKinematics& c, const Vec3& vt, double st,
-                              double damp, double ft_max, double& damp_power) {
-  Vec3 xi = xi_hist;
-  const double xi2 = norm2(xi);
-  if (xi2 > 0.0) {
-    xi -= c.n * dot(xi, c.n);
-    const double l2 = norm2(xi);
-    if (l2 > 0.0) xi *= std::sqrt(xi2 / l2);
-  }
-  xi += vt * c.dt;
-  const double ct = damp * std::sqrt(c.mstar * st);
-  Vec3 ft = -(xi * st) - vt * ct;
-  const double ft2 = norm2(ft);
-  if (ft2 > ft_max * ft_max) {
-    ft = ft2 > 0.0 ? ft * (ft_max / std::sqrt(ft2)) : Vec3{};
-    xi = st > 0.0 ? -(ft + vt * ct) * (1.0 / st) : Vec3{};
-    damp_power = 0.0;
-  } else {
-    damp_power = ct * norm2(vt);
-  }
-  xi_hist = xi;
-  return ft;
+/// Branch-free (lanes.hpp): both sides are computed and the branch's own is selected.
+template <class R>
+[[gnu::always_inline]] inline V3<R>
+tangential_spring(V3<R>& xi_hist, const ContactKinematicsT<R>& c, const V3<R>& vt, const R& st,
+                  double damp, const R& ft_max, R& damp_power) {
+  const V3<R> xi0 = xi_hist;
+  const R xi2 = norm2(xi0);
+  // In the tangent plane, then back to the old length (where both are non-zero).
+  const V3<R> in_plane = xi0 - c.n * dot(xi0, c.n);
+  const R l2 = norm2(in_plane);
+  const V3<R> rescaled = in_plane * sqrt_of(xi2 / l2);
+  const V3<R> xi = select(xi2 > 0.0, select(l2 > 0.0, rescaled, in_plane), xi0) + vt * c.dt;
+  const R ct = damp * sqrt_of(c.mstar * st);
+  const V3<R> ft = -(xi * st) - vt * ct;
+  const R ft2 = norm2(ft);
+  // Sliding: the force at the Coulomb limit, the spring that gives it with the dashpot.
+  const Mask<R> slides = ft2 > ft_max * ft_max;
+  const V3<R> ft_slide = select(ft2 > 0.0, ft * (ft_max / sqrt_of(ft2)), V3<R>{});
+  const V3<R> xi_slide = select(st > 0.0, -(ft_slide + vt * ct) * (1.0 / st), V3<R>{});
+  damp_power = select(slides, R(0.0), ct * norm2(vt));
+  xi_hist = select(slides, xi_slide, xi);
+  return select(slides, ft_slide, ft);
 }
 
 /// Hertz-Mindlin (no-slip) with Coulomb friction and a Tsuji-type dashpot.
@@ -117,6 +121,17 @@ struct HertzMindlin {
     void flip() { xi = -xi; }
     bool active() const { return xi.x != 0.0 || xi.y != 0.0 || xi.z != 0.0; }
   };
+  /// The histories of a lane's contacts (lanes.hpp): the kernel runs touching pairs in lanes.
+  template <class R> struct HistoryL { V3<R> xi; };
+  template <class R>
+  using HistoryT = std::conditional_t<std::is_same_v<R, double>, History, HistoryL<R>>;
+  static HistoryL<Lanes> load(const History* h, const std::uint32_t* k) {
+    return {gather_lanes(h, k, &History::xi)};
+  }
+  static void store(History* h, const std::uint32_t* k, const HistoryL<Lanes>& v) {
+    for (std::size_t l = 0; l < kLanes; ++l)
+      h[k[l]].xi = lane(v.xi, l);
+  }
 
   static Params make(const Material& a, const Material& b, const Interaction& in) {
     const double es = effective_youngs(a, b), gs = effective_shear(a, b);
@@ -124,18 +139,21 @@ struct HertzMindlin {
             in.rolling_friction, es};
   }
 
-  static ContactForce eval(const Params& p, const ContactKinematics& c, History& h) {
-    const double sqrt_rd = std::sqrt(c.Rstar * c.delta);
-    const double sn = p.sn_coef * sqrt_rd;
-    const double st = p.st_coef * sqrt_rd;
-    const double vn = dot(c.vrel, c.n);
-    const double fs = p.kn_coef * sqrt_rd * c.delta;
-    const double fd = p.damp * std::sqrt(c.mstar * sn) * vn;
-    const double fn = fs + fd;
-    const Vec3 vt = c.vrel - c.n * vn;
+  template <class R>
+  [[gnu::always_inline]] static ContactForceT<R>
+  eval(const Params& p, const ContactKinematicsT<R>& c, HistoryT<R>& h) {
+    const R sqrt_rd = sqrt_of(c.Rstar * c.delta);
+    const R sn = p.sn_coef * sqrt_rd;
+    const R st = p.st_coef * sqrt_rd;
+    const R vn = dot(c.vrel, c.n);
+    const R fs = p.kn_coef * sqrt_rd * c.delta;
+    const R fd = p.damp * sqrt_of(c.mstar * sn) * vn;
+    const R fn = fs + fd;
+    const V3<R> vt = c.vrel - c.n * vn;
 
-    double pt = 0.0;
-    const Vec3 ft = tangential_spring(h.xi, c, vt, st, p.damp, p.mu * (fn > 0.0 ? fn : 0.0), pt);
+    R pt(0.0);
+    const R load = p.mu * select(fn > 0.0, fn, R(0.0));
+    const V3<R> ft = tangential_spring(h.xi, c, vt, st, p.damp, load, pt);
     return {ft - c.n * fn, fn, fs, fd, ft, pt};
   }
 
@@ -358,14 +376,14 @@ struct Eepa {
 /// is therefore capped at I* |w_rel| / dt with I* = I_i I_j / (I_i + I_j) (I_i at a wall), the
 /// torque that exactly stops the relative rotation within one step and never reverses it, so a
 /// particle at rest feels no rolling torque at all.
-inline Vec3 rolling_torque(double mu_r, double fn, double Rstar, const Vec3& wrel, double Istar,
-                           double dt) {
-  const double w = norm(wrel);
-  if (mu_r <= 0.0 || fn <= 0.0 || w <= 0.0) return {};
-  double m = mu_r * fn * Rstar;
-  const double cap = Istar * w / dt;
-  if (m > cap) m = cap;
-  return wrel * (-m / w);
+template <class R>
+[[gnu::always_inline]] inline V3<R> rolling_torque(double mu_r, const R& fn, const R& Rstar,
+                                                   const V3<R>& wrel, const R& Istar, double dt) {
+  if (mu_r <= 0.0) return {};
+  const R w = sqrt_of(norm2(wrel));
+  const R m = mu_r * fn * Rstar;
+  const R cap = Istar * w / dt;
+  return select(!(fn <= 0.0) && !(w <= 0.0), wrel * (-select(m > cap, cap, m) / w), V3<R>{});
 }
 
 /// Names in the registration table of contact laws.
