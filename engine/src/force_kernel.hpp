@@ -679,7 +679,7 @@ private:
       touched_stale_ = false;
       std::uint8_t* touched = touched_.data();
       const std::size_t chunks = (n + kRowChunk - 1) / kRowChunk;
-#pragma omp parallel for schedule(dynamic, 1) if (n >= kParallelMin)
+#pragma omp parallel for schedule(static) if (n >= kParallelMin)
       for (std::size_t c = 0; c < chunks; ++c)
         pair_chunk<Law>(p, L, prm, c, dt, pf, hist, touched);
     } else {
@@ -687,7 +687,7 @@ private:
       BudgetSlot* pb = pb_.data();
       std::uint8_t* open = pb_open_.data();
       EnergyLedger* rb = row_budget_.data();
-#pragma omp parallel for schedule(dynamic, 256) if (n >= kParallelMin)
+#pragma omp parallel for schedule(static) if (n >= kParallelMin)
       for (std::size_t i = 0; i < n; ++i) {
         const Row a{p.x[i], p.v[i], p.w[i], p.r[i], p.m[i], p.inv_i[i]};
         const typename Law::Params* row = prm + material(p, i) * nm_;
@@ -823,7 +823,7 @@ private:
     EnergyLedger* rb = row_budget_.data();
     const std::uint32_t *rows = ls.rows.data(), *start = ls.row_start.data(), *ks = ls.ks.data();
     const std::size_t nr = ls.rows.size();
-#pragma omp parallel for schedule(dynamic, 256) if (n >= kParallelMin)
+#pragma omp parallel for schedule(static) if (n >= kParallelMin)
     for (std::size_t r = 0; r < nr; ++r) {
       const std::size_t i = rows[r];
       const Row a{p.x[i], p.v[i], p.w[i], p.r[i], p.m[i], p.inv_i[i]};
@@ -849,9 +849,11 @@ private:
     s.block_sums.assign(nblocks * ns, WallSums{});
     if constexpr (B) block_budget_.assign(nblocks, EnergyLedger{});
     const Vec3 g = s.gravity;
-    // Dynamic: the blocks near a mesh carry its contact resolution, several times a bulk block's
-    // work (the sums stay per block, so the schedule does not change the result).
-#pragma omp parallel for schedule(dynamic, 1) if (n >= kParallelMin)
+    // Static, as every loop over the spheres of a step: each thread then finds its spheres, pairs
+    // and blocks in its own cache from the last loop and the last step (dynamic schedules moved
+    // them between cores every step, and two threads ran no faster than one: bench/README.md).
+    // The sums stay per block, so the schedule does not change the result.
+#pragma omp parallel for schedule(static) if (n >= kParallelMin)
     for (std::size_t b = 0; b < nblocks; ++b) {
       WallSums* sums = s.block_sums.data() + b * ns;
       const std::size_t end = std::min(n, (b + 1) * kBlock);

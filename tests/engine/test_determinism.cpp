@@ -76,9 +76,27 @@ json two_material_bed(int threads) {
   return b;
 }
 
-Fingerprint run_bed(int threads, bool energy_budget = false, bool two_materials = false) {
-  Scenario sc =
-      demcal::testing::parse(two_materials ? two_material_bed(threads) : small_bed(threads));
+/// small_bed with EEPA between the spheres (and at the walls, which are of the same material):
+/// plastic, adhesive; with a general adhesion exponent (std::pow) and a pull-off force if odd.
+json eepa_bed(int threads, bool odd) {
+  json b = small_bed(threads);
+  json& in = b["interactions"][0];
+  in["model"] = "eepa";
+  in["plasticity_ratio"] = 0.8;
+  in["surface_energy"] = 0.05;
+  in["adhesion_exponent"] = odd ? 1.7 : 1.5;
+  if (odd) in["pull_off_force"] = -1e-4;
+  return b;
+}
+
+enum class Bed { hertz, hertz_two_materials, eepa, eepa_general };
+
+Fingerprint run_bed(int threads, bool energy_budget = false, Bed bed = Bed::hertz) {
+  const json input = bed == Bed::hertz_two_materials ? two_material_bed(threads)
+                     : bed == Bed::eepa              ? eepa_bed(threads, false)
+                     : bed == Bed::eepa_general      ? eepa_bed(threads, true)
+                                                     : small_bed(threads);
+  Scenario sc = demcal::testing::parse(input);
   sc.setup.energy_budget = energy_budget;
   Simulation sim(sc.setup);
   const RunSummary s = sim.run(sc.duration);
@@ -121,13 +139,13 @@ TEST_CASE("Results are also bit-identical across thread counts (1 vs 2)",
 }
 
 TEST_CASE("The contact lanes give the scalar loop's bits", "[physics][determinism][lanes]") {
-  // Without the energy budget the touching Hertz-Mindlin pairs run in lanes (lanes.hpp); with it,
-  // one at a time. The budget only books work, so the two runs must agree bit for bit: positions,
-  // velocities, spins and the wall loads, after 8000 steps of a polydisperse, frictional bed with
-  // rolling resistance in a turning vessel.
-  // With two materials the touching pairs are grouped by material pair first.
-  const bool two = GENERATE(false, true);
-  const Fingerprint lanes = run_bed(2, false, two), scalar = run_bed(2, true, two);
+  // Without the energy budget the touching pairs run in lanes (lanes.hpp); with it, one at a time.
+  // The budget only books work, so the two runs must agree bit for bit: positions, velocities,
+  // spins and the wall loads, after 8000 steps of a polydisperse, frictional bed with rolling
+  // resistance in a turning vessel. With two materials the touching pairs are grouped by
+  // material pair first; EEPA takes its loading, unloading and adhesive branches as selects.
+  const Bed bed = GENERATE(Bed::hertz, Bed::hertz_two_materials, Bed::eepa, Bed::eepa_general);
+  const Fingerprint lanes = run_bed(2, false, bed), scalar = run_bed(2, true, bed);
   REQUIRE(lanes.state.size() == scalar.state.size());
   std::size_t differ = 0;
   for (std::size_t k = 0; k < lanes.state.size(); ++k)

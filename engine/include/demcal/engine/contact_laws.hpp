@@ -178,16 +178,25 @@ struct HertzMindlin {
   }
 };
 
-/// x^p with the common exponents of the EEPA evaluated without std::pow (hot loop).
-inline double power(double x, double p) {
-  if (p == 1.5) return x * std::sqrt(x);
+/// std::pow of each lane (the exponent is the same for all).
+inline double pow_of(double x, double p) {
+  return std::pow(x, p);
+}
+inline Lanes pow_of(const Lanes& x, double p) {
+  return Lanes([&](auto l) { return std::pow(x[l], p); });
+}
+
+/// x^p with the common exponents of the EEPA evaluated without std::pow (hot loop); p is a
+/// material-pair parameter, the same for every lane.
+template <class R> [[gnu::always_inline]] inline R power(const R& x, double p) {
+  if (p == 1.5) return x * sqrt_of(x);
   if (p == 1.0) return x;
   if (p == 2.0) return x * x;
   if (p == 5.0) {
-    const double x2 = x * x;
+    const R x2 = x * x;
     return x2 * x2 * x;
   }
-  return std::pow(x, p);
+  return pow_of(x, p);
 }
 
 /// Edinburgh Elasto-Plastic Adhesion model (EEPA; Thakur et al. 2014; seed Eqs. 4-15 with the
@@ -241,6 +250,21 @@ struct Eepa {
     void flip() { xi = -xi; }
     bool active() const { return delta_max > 0.0; }
   };
+  /// The histories of a lane's contacts (lanes.hpp): the kernel runs touching pairs in lanes.
+  template <class R> struct HistoryL {
+    V3<R> xi;
+    R delta_max, kadh;
+  };
+  template <class R>
+  using HistoryT = std::conditional_t<std::is_same_v<R, double>, History, HistoryL<R>>;
+  static HistoryL<Lanes> load(const History* h, const std::uint32_t* k) {
+    return {gather_lanes(h, k, &History::xi), Lanes([&](auto l) { return h[k[l]].delta_max; }),
+            Lanes([&](auto l) { return h[k[l]].kadh; })};
+  }
+  static void store(History* h, const std::uint32_t* k, const HistoryL<Lanes>& v) {
+    for (std::size_t l = 0; l < kLanes; ++l)
+      h[k[l]] = History{lane(v.xi, l), v.delta_max[l], v.kadh[l]};
+  }
 
   static Params make(const Material& a, const Material& b, const Interaction& in) {
     const EepaParameters& e = in.eepa;
@@ -261,8 +285,8 @@ struct Eepa {
             es};
   }
 
-  static double k1(const Params& p, double Rstar) {
-    return p.k1_fixed ? p.k1_coef : p.k1_coef * std::sqrt(Rstar);
+  template <class R> [[gnu::always_inline]] static R k1(const Params& p, const R& Rstar) {
+    return p.k1_fixed ? R(p.k1_coef) : p.k1_coef * sqrt_of(Rstar);
   }
 
   /// Adhesion stiffness for a plastic overlap (see the struct comment); -1 when the unloading line
@@ -278,42 +302,60 @@ struct Eepa {
 
   /// Hysteretic force f_hys (without damping), its branch tangent stiffness and the adhesive
   /// term k_adh delta^x, for an overlap and history (delta_max updated by the caller).
-  struct Spring {
-    double f_hys, stiffness, adhesive;
-  };
-  static Spring spring(const Params& p, double delta, double Rstar, bool loading,
-                       const History& h) {
-    const double k1v = k1(p, Rstar);
-    const double dn = power(delta, p.n);
-    const double tangent = p.n * dn / delta; // n delta^(n-1)
-    if (loading)
-      return {p.f0 + k1v * dn, k1v * tangent, h.kadh > 0.0 ? h.kadh * power(delta, p.x) : 0.0};
-    const double k2 = k1v * p.k2_over_k1;
-    const double fu = k2 * (dn - p.lambda_p * power(h.delta_max, p.n));
-    if (h.kadh < 0.0) return {p.f0 + fu, k2 * tangent, 0.0};
-    const double fa = h.kadh * power(delta, p.x);
-    if (fu > -fa) return {p.f0 + fu, k2 * tangent, fa};
-    return {p.f0 - fa, p.x * fa / delta, fa};
+  template <class R> struct Spring { R f_hys, stiffness, adhesive; };
+  /// Branch-free over the lanes (lanes.hpp): the three branches are computed and each lane's own
+  /// selected.
+  template <class R>
+  [[gnu::always_inline]] static Spring<R> spring(const Params& p, const R& delta, const R& Rstar,
+                                                 const Mask<R>& loading, const HistoryT<R>& h) {
+    const R k1v = k1(p, Rstar);
+    const R dn = power(delta, p.n);
+    const R tangent = p.n * dn / delta; // n delta^(n-1)
+    const R fa = h.kadh * power(delta, p.x);
+    const R k2 = k1v * p.k2_over_k1;
+    const R fu = k2 * (dn - p.lambda_p * power(h.delta_max, p.n));
+    // Loading; unloading or reloading without adhesive branch, with it above it, on it.
+    const R zero(0.0);
+    const Spring<R> load{p.f0 + k1v * dn, k1v * tangent, select(h.kadh > 0.0, fa, zero)};
+    const Mask<R> plain = (h.kadh)<0.0, above = fu> - fa;
+    const R f_hys = select(plain || above, p.f0 + fu, p.f0 - fa);
+    const R stiff = select(plain || above, k2 * tangent, p.x * fa / delta);
+    const R adhesive = select(plain, zero, fa);
+    return {select(loading, load.f_hys, f_hys), select(loading, load.stiffness, stiff),
+            select(loading, load.adhesive, adhesive)};
   }
 
-  static ContactForce eval(const Params& p, const ContactKinematics& c, History& h) {
-    const bool loading = c.delta >= h.delta_max;
-    if (loading) {
-      h.delta_max = c.delta;
-      const double k2 = k1(p, c.Rstar) * p.k2_over_k1;
-      h.kadh = adhesion_stiffness(p, c.Rstar, k2, p.lambda_p * power(c.delta, p.n));
+  template <class R>
+  [[gnu::always_inline]] static ContactForceT<R>
+  eval(const Params& p, const ContactKinematicsT<R>& c, HistoryT<R>& h) {
+    const Mask<R> loading = c.delta >= h.delta_max;
+    // A new maximum overlap: a new plastic overlap and adhesion stiffness (std::pow, so only in
+    // the lanes that load).
+    if constexpr (std::is_same_v<R, double>) {
+      if (loading) {
+        h.delta_max = c.delta;
+        const double k2 = k1(p, c.Rstar) * p.k2_over_k1;
+        h.kadh = adhesion_stiffness(p, c.Rstar, k2, p.lambda_p * power(c.delta, p.n));
+      }
+    } else if (stdx::any_of(loading)) {
+      h.kadh = R([&](auto l) -> double {
+        if (!loading[l]) return h.kadh[l];
+        const double k2 = k1(p, c.Rstar[l]) * p.k2_over_k1;
+        return adhesion_stiffness(p, c.Rstar[l], k2, p.lambda_p * power(c.delta[l], p.n));
+      });
+      h.delta_max = select(loading, c.delta, h.delta_max);
     }
-    const Spring sp = spring(p, c.delta, c.Rstar, loading, h);
-    const double vn = dot(c.vrel, c.n);
-    const double fd = p.damp * std::sqrt(c.mstar * sp.stiffness) * vn;
-    const double fn = sp.f_hys + fd;
-    const Vec3 vt = c.vrel - c.n * vn;
+    const Spring<R> sp = spring(p, c.delta, c.Rstar, loading, h);
+    const R vn = dot(c.vrel, c.n);
+    const R fd = p.damp * sqrt_of(c.mstar * sp.stiffness) * vn;
+    const R fn = sp.f_hys + fd;
+    const V3<R> vt = c.vrel - c.n * vn;
 
-    const double st = p.ktm * p.n * k1(p, c.Rstar) * power(c.delta, p.n) / c.delta;
-    double load = fn + sp.adhesive - p.f0;
-    if (load < 0.0) load = 0.0;
-    double pt = 0.0;
-    const Vec3 ft = tangential_spring(h.xi, c, vt, st, p.damp, p.mu * load, pt);
+    const R st = p.ktm * p.n * k1(p, c.Rstar) * power(c.delta, p.n) / c.delta;
+    const R sum = fn + sp.adhesive - p.f0;
+    const R load = select(sum < 0.0, R(0.0), sum);
+    R pt(0.0);
+    const V3<R> ft = tangential_spring(h.xi, c, vt, st, p.damp, p.mu * load, pt);
     return {ft - c.n * fn, load, sp.f_hys, fd, ft, pt};
   }
 
