@@ -1,7 +1,7 @@
 // demcal diagnose --data FILE|DIR [--material M | --calibration ID[,ID...]] [--parameters M=FILE]
 //   [--holdout SPEC] [--fidelity F] [--jobs N] [--executor local|mpi] [--db FILE] [--out DIR]
 //   [--replicas N] [--input-samples N] [--u-num F] [--candidates LIST|none] [--test-split SPEC]
-//   [--no-base-refit] [--screen N]:
+//   [--no-base-refit] [--screen N] [--search-replicas N]:
 //   where the sim-to-real gap lies and which candidate effect explains it
 //   (diagnosis/diagnose.hpp, docs/diagnosis.md; --executor mpi: docs/cluster.md). Parsing,
 //   wiring and printing only.
@@ -46,6 +46,7 @@ int cmd_diagnose(Args& args) {
   o.test_split = args.value("--test-split", "");
   o.refit_base = !args.flag("--no-base-refit");
   o.screen = static_cast<int>(args.integer("--screen", o.screen, 0, 100));
+  o.search_replicas = static_cast<int>(args.integer("--search-replicas", o.search_replicas, 1, 50));
   args.finish();
   if (candidates) {
     o.candidates = std::vector<std::string>();

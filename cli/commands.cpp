@@ -71,7 +71,8 @@ const Command kCommands[] = {
      "                [--holdout SPEC] [--fidelity quick] [--jobs N] [--executor local|mpi]\n"
      "                [--db FILE] [--out DIR] [--replicas N] [--input-samples N]\n"
      "                [--u-num FRACTION] [--stroke MM] [--candidates EFFECT,...|none]\n"
-     "                [--test-split SPEC] [--no-base-refit] [--screen N] [--effects FILE]",
+     "                [--test-split SPEC] [--no-base-refit] [--screen N]\n"
+     "                [--search-replicas N] [--effects FILE]",
      "docs/diagnosis.md", cmd_diagnose},
 #endif
     {"design", "print a DOE plan: design --design KIND --factors FILE.json",

@@ -319,6 +319,11 @@ double preset_u_num(const std::string& fidelity, Observable kind) {
 
 void validate(const DiagnoseOptions& o) {
   if (o.replicas < 1 || o.replicas > 50) throw InputError("--replicas must be in [1, 50]");
+  if (o.search_replicas < 1 || o.search_replicas > o.replicas)
+    throw InputError("--search-replicas " + std::to_string(o.search_replicas) + " is outside [1, " +
+                     std::to_string(o.replicas) +
+                     "]: each point's seeds must be seeds of the predictions (--replicas " +
+                     std::to_string(o.replicas) + ")");
   if (o.candidates)
     for (const std::string& name : *o.candidates) {
       const experiments::EffectDefinition& d = experiments::find_effect(name); // names the known
@@ -611,17 +616,23 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     }
     return outcomes;
   };
+  // The predictions by seed (role "prediction"): part 2's baseline at its seeds.
+  std::map<std::int64_t, Sink> predicted_at_seed;
   auto predict_ft4 = [&](const Ft4Condition& c, const Ft4Parameters& set,
                          const std::vector<std::int64_t>& seeds, const std::string& role,
                          Sink& sink) {
     const auto sim = ft4_simulator(c, set, model_ft4);
-    for (const calibration::BatchOutcome& b : evaluate(
-             *sim, seeds, role, "FT4 " + c.material + " at " + speed_text(c.tip_speed) + " mm/s"))
-      if (b.status == db::RunStatus::done) take_ft4(c, b, sink);
+    const auto outcomes = evaluate(
+        *sim, seeds, role, "FT4 " + c.material + " at " + speed_text(c.tip_speed) + " mm/s");
+    for (std::size_t k = 0; k < outcomes.size(); ++k)
+      if (outcomes[k].status == db::RunStatus::done) {
+        take_ft4(c, outcomes[k], sink);
+        if (role == "prediction") take_ft4(c, outcomes[k], predicted_at_seed[seeds[k]]);
+      }
   };
-  // Each mixing experiment's prediction at seed 1 (the search's seed), as stored: part 2
-  // re-measures it for measurement-only effects instead of simulating the same motion again.
-  std::map<std::string, calibration::BatchOutcome> mixing_at_seed1;
+  // Each mixing experiment's predictions by seed (part 2's seeds), as stored: part 2 re-measures
+  // them for measurement-only effects instead of simulating the same motion again.
+  std::map<std::string, std::map<std::int64_t, calibration::BatchOutcome>> mixing_at_seed;
   auto predict_mixing =
       [&](const calibration::SimulatorKind& kind, const experiments::MixingExperiment& x,
           const std::string& described, const std::map<std::string, Ft4Parameters>& sets,
@@ -632,7 +643,10 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
           const calibration::BatchOutcome& b = outcomes[k];
           if (b.status != db::RunStatus::done) continue;
           take_mixing(x, b, sink);
-          if (role == "prediction" && run_seeds[k] == 1) mixing_at_seed1[x.name] = b;
+          if (role == "prediction") {
+            take_mixing(x, b, predicted_at_seed[run_seeds[k]]);
+            mixing_at_seed[x.name][run_seeds[k]] = b;
+          }
         }
       };
   std::vector<std::int64_t> seeds;
@@ -935,16 +949,33 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     const std::vector<Fold> folds = split_for_part2(
         all, final_split,
         parse_part2_split(o.test_split.empty() ? "leave-one-group-out" : o.test_split));
-    // The baseline of the search: each observation's prediction at seed 1, the seed of every
-    // search run (common random numbers).
+    // The baseline of the search: each observation's mean prediction over seeds 1..N, the seeds
+    // of every search point (common random numbers); a seed whose run failed is left out.
+    std::vector<std::int64_t> search_seeds;
+    for (int k = 0; k < o.search_replicas; ++k)
+      search_seeds.push_back(k + 1);
+    auto mean_of = [](const std::vector<double>& v) {
+      if (v.empty()) return std::nan("");
+      double sum = 0.0;
+      for (double x : v)
+        sum += x;
+      return sum / static_cast<double>(v.size());
+    };
     std::vector<double> baseline;
-    for (const Observation& x : all)
-      baseline.push_back(predicted.at(x.id).front());
+    for (const Observation& x : all) {
+      std::vector<double> at_seeds;
+      for (std::int64_t seed : search_seeds)
+        if (const auto it = predicted_at_seed[seed].find(x.id);
+            it != predicted_at_seed[seed].end() && !it->second.empty())
+          at_seeds.push_back(it->second.front());
+      baseline.push_back(mean_of(at_seeds));
+    }
     // Every point's runs go into one batch of several simulators, so that `--jobs` runs (or the
     // worker ranks of an MPI job) compute the points of a design together.
+    // Each point is simulated at the search seeds, and its prediction is the mean over them.
     // A point of measurement-only effects alone changes no particle's motion: its mixing runs
-    // are the seed-1 predictions re-measured (MixerSimulator::remeasure, the same result as a
-    // simulation), listed under those runs' ids; simulated only where a stored run cannot be.
+    // are the predictions at those seeds re-measured (MixerSimulator::remeasure, the same result
+    // as a simulation), listed under those runs' ids; simulated only where a stored run cannot be.
     const PointSimulator simulate = [&](const std::vector<EffectPoint>& points) {
       std::vector<std::unique_ptr<Built>> sims;
       std::vector<calibration::BatchRun> batch;
@@ -952,11 +983,14 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       std::vector<std::function<void(const calibration::BatchOutcome&, Sink&)>> take; // per run
       std::vector<Sink> sinks(points.size());
       std::vector<PointPrediction> out(points.size());
-      auto add = [&](std::size_t point, std::unique_ptr<Built> sim, auto&& taker) {
-        batch.push_back({{}, 1, "effect_search", &sim->described});
+      auto add = [&](std::size_t point, std::unique_ptr<Built> sim, const auto& taker,
+                     const std::vector<std::int64_t>& at_seeds) {
+        for (std::int64_t seed : at_seeds) {
+          batch.push_back({{}, seed, "effect_search", &sim->described});
+          point_of.push_back(point);
+          take.emplace_back(taker);
+        }
         sims.push_back(std::move(sim));
-        point_of.push_back(point);
-        take.emplace_back(std::forward<decltype(taker)>(taker));
       };
       for (std::size_t q = 0; q < points.size(); ++q) {
         // The point's effects on top of the model's own.
@@ -980,10 +1014,12 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
                                             [](const auto& sh) { return sh.second != 0.0; });
         if (on_ft4 || base_moves)
           for (const Ft4Condition& c : m.ft4)
-            add(q, ft4_simulator(c, shifted(cal[c.material], shifts), ft4_effects),
+            add(
+                q, ft4_simulator(c, shifted(cal[c.material], shifts), ft4_effects),
                 [&take_ft4, &c](const calibration::BatchOutcome& b, Sink& sink) {
                   take_ft4(c, b, sink);
-                });
+                },
+                search_seeds);
         const bool measurement_only =
             !base_moves && std::all_of(points[q].begin(), points[q].end(), [](const auto& e) {
               return experiments::find_effect(e.first).measurement_only;
@@ -996,23 +1032,32 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
                 sets[p.material] = shifted(cal[p.material], shifts);
               auto sim =
                   mixer_simulator(*kind, *x, described_files.at(x->name), sets, mixer_effects);
-              if (const auto stored = mixing_at_seed1.find(x->name);
-                  measurement_only && stored != mixing_at_seed1.end())
-                if (const auto r =
-                        sim->sim->remeasure({}, stored->second.scalars, stored->second.curves)) {
-                  out[q].runs.push_back(stored->second.id.value);
-                  if (r->status == calibration::SimulationResult::Status::done) {
-                    calibration::BatchOutcome b = stored->second;
-                    b.scalars = r->scalars;
-                    b.curves = r->curves;
-                    take_mixing(*x, b, sinks[q]);
-                  }
-                  continue;
-                }
-              add(q, std::move(sim),
-                  [&take_mixing, x](const calibration::BatchOutcome& b, Sink& sink) {
-                    take_mixing(*x, b, sink);
-                  });
+              std::vector<std::int64_t> to_simulate;
+              for (std::int64_t seed : search_seeds) {
+                if (measurement_only)
+                  if (const auto stored = mixing_at_seed.find(x->name);
+                      stored != mixing_at_seed.end())
+                    if (const auto run = stored->second.find(seed); run != stored->second.end())
+                      if (const auto r =
+                              sim->sim->remeasure({}, run->second.scalars, run->second.curves)) {
+                        out[q].runs.push_back(run->second.id.value);
+                        if (r->status == calibration::SimulationResult::Status::done) {
+                          calibration::BatchOutcome b = run->second;
+                          b.scalars = r->scalars;
+                          b.curves = r->curves;
+                          take_mixing(*x, b, sinks[q]);
+                        }
+                        continue;
+                      }
+                to_simulate.push_back(seed);
+              }
+              if (!to_simulate.empty())
+                add(
+                    q, std::move(sim),
+                    [&take_mixing, x](const calibration::BatchOutcome& b, Sink& sink) {
+                      take_mixing(*x, b, sink);
+                    },
+                    to_simulate);
             }
       }
       std::unique_ptr<calibration::Executor> executor;
@@ -1029,8 +1074,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
       for (std::size_t q = 0; q < points.size(); ++q)
         for (const Observation& x : all) {
           const auto it = sinks[q].find(x.id);
-          out[q].predicted.push_back(
-              it == sinks[q].end() || it->second.empty() ? std::nan("") : it->second.front());
+          out[q].predicted.push_back(it == sinks[q].end() ? std::nan("") : mean_of(it->second));
         }
       return out;
     };
@@ -1124,6 +1168,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
              {"calibration_before", cal_before},
              {"calibration_after", cal_after},
              {"simulated_points", search->simulations},
+             {"search_replicas", o.search_replicas},
              {"test_split", o.test_split.empty() ? "leave-one-group-out" : o.test_split}};
   } else if (gap.significant_global) {
     notes.push_back("part 2 not run: no candidate effect (--candidates none)");

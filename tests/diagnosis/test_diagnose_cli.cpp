@@ -100,6 +100,8 @@ TEST_CASE("diagnose refuses data without held-out observations and foreign calib
   refused({"--candidates", "paddle_angle_error"}, "truth-only perturbation");
   refused({"--candidates", "rate_dependence,"}, "an empty effect name");
   refused({"--test-split", "test="}, "part 2 split");
+  refused({"--search-replicas", "3"}, "--search-replicas 3 is outside [1, 2]");
+  refused({"--replicas", "4", "--search-replicas", "0"}, "--search-replicas");
   // The model's effects (--effects): the file, the JSON path and the allowed names or range.
   write_text(dir.file("bad_effects.json"), R"({"rate_dependance": {}})");
   refused({"--effects", dir.file("bad_effects.json")}, "bad_effects.json");

@@ -44,6 +44,11 @@ struct DiagnoseOptions {
   std::string db = "demcal.sqlite";
   std::string out = "diagnosis";
   int replicas = 2; // seeds per predicted condition (u_seed)
+  /// Seeds per point of part 2's search (--search-replicas N, 1..replicas): each point is
+  /// simulated at seeds 1..N and its change taken against the mean of the predictions at the
+  /// same seeds (common random numbers, the pairwise scatter averaged N times). More than 1 where
+  /// one run's scatter is as large as the effect's change (a mixer at the micro preset).
+  int search_replicas = 1;
   /// Parameter sets drawn from the calibration's in-tolerance set and simulated (u_input); 0, or
   /// no calibration campaign to draw from: u_input is not estimated (the report says so).
   int input_samples = 2;
