@@ -26,7 +26,8 @@
 # from the same truth with new noise and new simulation seeds (DEMCAL_BENCH_REALISED=0 skips it).
 #
 # Environment: DEMCAL (default build/bin/demcal), DEMCAL_BENCH_CASES, DEMCAL_BENCH_WORK (default
-# out/bench_diagnosis), DEMCAL_BENCH_FIDELITY, DEMCAL_BENCH_JOBS (simulations at a time, default
+# bench/diagnosis/stores, whose *.sqlite git keeps: a sitting's runs survive a fresh checkout
+# once committed), DEMCAL_BENCH_FIDELITY, DEMCAL_BENCH_JOBS (simulations at a time, default
 # 2), DEMCAL_BENCH_CANDIDATES (diagnose --candidates; default: every candidate effect),
 # DEMCAL_BENCH_DIAGNOSE_ARGS (more diagnose options, e.g. --no-base-refit), DEMCAL_BENCH_RESULTS
 # (the results file, default WORK/results.md: two runs of the script sharing WORK and its stores
@@ -35,7 +36,7 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
 demcal=${DEMCAL:-$root/build/bin/demcal}
-work=${DEMCAL_BENCH_WORK:-$root/out/bench_diagnosis}
+work=${DEMCAL_BENCH_WORK:-$root/bench/diagnosis/stores}
 jobs=${DEMCAL_BENCH_JOBS:-2}
 # Seeds per predicted condition: u_seed is a sample sd with replicas - 1 degrees of freedom,
 # which the tests account for (docs/diagnosis.md, "Estimated uncertainties"): with 4 replicas

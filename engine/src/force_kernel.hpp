@@ -941,6 +941,12 @@ private:
             Slot* slots = ls.mh.data() + (q * n + i) * kMeshSlots;
             const std::size_t nc =
                 std::min(near_mesh_contacts(s, q, i, found, kMeshSlots), kMeshSlots);
+            // No contact now and none last step: its slots (and budget slots, reset with them)
+            // are empty already. Most spheres of a mixer are away from a given mesh, and
+            // rewriting their empty slots every step was a tenth of the gather.
+            if (nc == 0 && std::all_of(slots, slots + kMeshSlots,
+                                       [](const Slot& sl) { return sl.feature == kNoFeature; }))
+              return;
             // Histories follow their feature; a contact that slid onto a neighbouring feature
             // (the next triangle, or the shared edge) inherits the spring of the one it came from.
             Slot next[kMeshSlots];
