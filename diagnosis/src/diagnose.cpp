@@ -950,7 +950,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
         all, final_split,
         parse_part2_split(o.test_split.empty() ? "leave-one-group-out" : o.test_split));
     // The baseline of the search: each observation's mean prediction over seeds 1..N, the seeds
-    // of every search point (common random numbers); a seed whose run failed is left out.
+    // of every search point (common random numbers); a failed run is left out of its mean.
     std::vector<std::int64_t> search_seeds;
     for (int k = 0; k < o.search_replicas; ++k)
       search_seeds.push_back(k + 1);
