@@ -24,8 +24,10 @@
 #include <cstdlib>
 #include <limits>
 #include <memory>
+#include <omp.h>
 #include <tuple>
 #include <type_traits>
+#include <vector>
 
 #include "demcal/engine/contact_laws.hpp"
 #include "demcal/util/error.hpp"
@@ -679,8 +681,24 @@ private:
       touched_stale_ = false;
       std::uint8_t* touched = touched_.data();
       const std::size_t chunks = (n + kRowChunk - 1) / kRowChunk;
-#pragma omp parallel for schedule(static) if (n >= kParallelMin)
-      for (std::size_t c = 0; c < chunks; ++c)
+      // The threads' split of the chunks (balanced_split; never their results): a chunk costs a
+      // distance test per listed pair, its rows' loads, and a law evaluation per touching pair
+      // (about 16 distance tests, by callgrind's count of instructions), as many as it had the
+      // step before.
+      chunk_found_.resize(chunks, 0);
+      chunk_cost_.resize(chunks + 1);
+      chunk_cost_[0] = 0;
+      for (std::size_t c = 0; c < chunks; ++c) {
+        const std::size_t lo = c * kRowChunk, hi = std::min(n, lo + kRowChunk);
+        chunk_cost_[c + 1] = chunk_cost_[c] + (L.offset[hi] - L.offset[lo]) + (hi - lo) +
+                             16 * std::size_t{chunk_found_[c]};
+      }
+      const int nt = loop_threads(n);
+      const std::vector<std::size_t> split = balanced_split(
+          chunks, static_cast<std::size_t>(nt), [&](std::size_t c) { return chunk_cost_[c]; });
+#pragma omp parallel num_threads(nt) if (nt > 1)
+      for (std::size_t tid = static_cast<std::size_t>(omp_get_thread_num()), c = split[tid];
+           c < split[tid + 1]; ++c)
         pair_chunk<Law>(p, L, prm, c, dt, pf, hist, touched);
     } else {
       touched_stale_ = true;
@@ -742,6 +760,7 @@ private:
       const double rsum = p.r[i] + p.r[j];
       sort_pair(kk, norm2(p.x[j] - p.x[i]) < rsum * rsum);
     }
+    chunk_found_[c] = found;
     // Groups of one material pair (one parameter set per lane group), each in list order.
     std::uint32_t* grow = trow;
     std::uint32_t* gpair = tpair;
@@ -1040,6 +1059,9 @@ private:
   // pair_chunk's touching pairs of the step (row, list index), twice the list: found, grouped;
   // whether each listed pair touched at its last step (1 where unknown: touched_stale_).
   std::vector<std::uint32_t> touch_row_, touch_pair_;
+  // Touching pairs per row chunk at the last step, and the chunks' cumulative cost estimate.
+  std::vector<std::uint32_t> chunk_found_;
+  std::vector<std::size_t> chunk_cost_;
   std::vector<std::uint8_t> touched_;
   bool touched_stale_ = true;
   std::vector<std::uint32_t> pair_row_; // the row (sphere i) of each listed pair

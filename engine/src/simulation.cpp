@@ -16,6 +16,10 @@
 
 namespace demcal::engine {
 
+int loop_threads(std::size_t n) {
+  return n >= kParallelMin ? omp_get_max_threads() : 1;
+}
+
 const char* to_string(RunStatus s) {
   switch (s) {
   case RunStatus::completed:

@@ -24,6 +24,31 @@ inline constexpr std::size_t kBlock = 128;
 /// more than a small system's work (results do not depend on the thread count either way).
 inline constexpr std::size_t kParallelMin = 512;
 
+/// Threads of a step's loops over n spheres: all of OpenMP's, or one below kParallelMin.
+int loop_threads(std::size_t n);
+
+/// Boundaries of `parts` contiguous ranges of the items [0, items) of about equal cost, where
+/// cost(a) is the cost of the items before a (non-decreasing, cost(0) = 0): range t is
+/// [split[t], split[t + 1]). Each thread of a loop takes its range, about the same one every
+/// step (its data stay in its cache, as with a static schedule) but balanced by work: in the
+/// spheres' spatial order the bottom of a bed, compressed by the weight above it, has more
+/// touching pairs than its top, and with equal counts of spheres the thread with the bottom held
+/// the other at the barrier. Which thread computes an item never changes its result.
+template <class Cost>
+std::vector<std::size_t> balanced_split(std::size_t items, std::size_t parts, const Cost& cost) {
+  std::vector<std::size_t> split(parts + 1, items);
+  split[0] = 0;
+  const double total = static_cast<double>(cost(items));
+  std::size_t a = 0;
+  for (std::size_t t = 1; t < parts; ++t) {
+    const double target = total * static_cast<double>(t) / static_cast<double>(parts);
+    while (a < items && static_cast<double>(cost(a)) < target)
+      ++a;
+    split[t] = a;
+  }
+  return split;
+}
+
 /// Contacts one sphere may have with one mesh at a time (a corner of three faces, plus margin).
 inline constexpr std::size_t kMeshSlots = 4;
 inline constexpr std::uint64_t kNoFeature = ~std::uint64_t{0};
