@@ -697,9 +697,14 @@ private:
       const std::vector<std::size_t> split = balanced_split(
           chunks, static_cast<std::size_t>(nt), [&](std::size_t c) { return chunk_cost_[c]; });
 #pragma omp parallel num_threads(nt) if (nt > 1)
-      for (std::size_t tid = static_cast<std::size_t>(omp_get_thread_num()), c = split[tid];
-           c < split[tid + 1]; ++c)
-        pair_chunk<Law>(p, L, prm, c, dt, pf, hist, touched);
+      {
+        // Every range is computed even by a team smaller than asked for (OMP_DYNAMIC).
+        const auto team = static_cast<std::size_t>(omp_get_num_threads());
+        for (auto r = static_cast<std::size_t>(omp_get_thread_num()); r + 1 < split.size();
+             r += team)
+          for (std::size_t c = split[r]; c < split[r + 1]; ++c)
+            pair_chunk<Law>(p, L, prm, c, dt, pf, hist, touched);
+      }
     } else {
       touched_stale_ = true;
       BudgetSlot* pb = pb_.data();
