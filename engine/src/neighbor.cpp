@@ -82,10 +82,10 @@ void build_neighbor_list(const Particles& p, const CellGrid& grid, double skin, 
   std::vector<std::vector<std::uint32_t>> chunk(static_cast<std::size_t>(nthreads));
   std::vector<std::size_t> row_begin(static_cast<std::size_t>(nthreads) + 1, 0);
 #pragma omp parallel num_threads(nthreads) if (nthreads > 1)
-  {
-    // Contiguous blocks of rows per thread, concatenated in thread order below: the list is the
-    // same whatever the thread count.
-    const auto tid = static_cast<std::size_t>(omp_get_thread_num());
+  // Contiguous blocks of rows, concatenated in block order below: the list is the same whatever
+  // the thread count. A team smaller than asked for (OMP_DYNAMIC) takes several blocks each.
+  for (auto tid = static_cast<std::size_t>(omp_get_thread_num()); tid < chunk.size();
+       tid += static_cast<std::size_t>(omp_get_num_threads())) {
     const std::size_t lo = n * tid / static_cast<std::size_t>(nthreads);
     const std::size_t hi = n * (tid + 1) / static_cast<std::size_t>(nthreads);
     row_begin[tid] = lo;

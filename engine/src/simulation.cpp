@@ -477,9 +477,11 @@ void Simulation::Impl::build_mesh_near() {
     nl.lo = lo;
     nl.hi = hi;
     nl.start.assign(n + 1, 0);
+    // Contiguous blocks of spheres, concatenated in block order below; a team smaller than asked
+    // for (OMP_DYNAMIC) takes several blocks each.
 #pragma omp parallel num_threads(nt)
-    {
-      const std::size_t t = static_cast<std::size_t>(omp_get_thread_num());
+    for (auto t = static_cast<std::size_t>(omp_get_thread_num()); t < buf.size();
+         t += static_cast<std::size_t>(omp_get_num_threads())) {
       const std::size_t first = n * t / static_cast<std::size_t>(nt);
       const std::size_t last = n * (t + 1) / static_cast<std::size_t>(nt);
       std::vector<std::uint32_t>& out = buf[t];
