@@ -954,13 +954,7 @@ DiagnoseResult diagnose(const DiagnoseOptions& o, const calibration::SimulatorRe
     std::vector<std::int64_t> search_seeds;
     for (int k = 0; k < o.search_replicas; ++k)
       search_seeds.push_back(k + 1);
-    auto mean_of = [](const std::vector<double>& v) {
-      if (v.empty()) return std::nan("");
-      double sum = 0.0;
-      for (double x : v)
-        sum += x;
-      return sum / static_cast<double>(v.size());
-    };
+    auto mean_of = [](const std::vector<double>& v) { return v.empty() ? std::nan("") : mean(v); };
     std::vector<double> baseline;
     for (const Observation& x : all) {
       std::vector<double> at_seeds;

@@ -24,7 +24,6 @@
 #include <cstdlib>
 #include <limits>
 #include <memory>
-#include <omp.h>
 #include <tuple>
 #include <type_traits>
 #include <vector>
@@ -697,14 +696,10 @@ private:
       const std::vector<std::size_t> split = balanced_split(
           chunks, static_cast<std::size_t>(nt), [&](std::size_t c) { return chunk_cost_[c]; });
 #pragma omp parallel num_threads(nt) if (nt > 1)
-      {
-        // Every range is computed even by a team smaller than asked for (OMP_DYNAMIC).
-        const auto team = static_cast<std::size_t>(omp_get_num_threads());
-        for (auto r = static_cast<std::size_t>(omp_get_thread_num()); r + 1 < split.size();
-             r += team)
-          for (std::size_t c = split[r]; c < split[r + 1]; ++c)
-            pair_chunk<Law>(p, L, prm, c, dt, pf, hist, touched);
-      }
+      each_range(static_cast<std::size_t>(nt), [&](std::size_t r) {
+        for (std::size_t c = split[r]; c < split[r + 1]; ++c)
+          pair_chunk<Law>(p, L, prm, c, dt, pf, hist, touched);
+      });
     } else {
       touched_stale_ = true;
       BudgetSlot* pb = pb_.data();

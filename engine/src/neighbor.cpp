@@ -2,7 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <omp.h>
+
+#include "state.hpp"
 
 namespace demcal::engine {
 
@@ -77,15 +78,14 @@ void build_neighbor_list(const Particles& p, const CellGrid& grid, double skin, 
   }
 
   out.offset.assign(n + 1, 0);
-  // Small systems build on one thread (kParallelMin in state.hpp; the list is the same either way).
-  const int nthreads = n >= 512 ? omp_get_max_threads() : 1;
+  // Small systems build on one thread (loop_threads; the list is the same either way).
+  const int nthreads = loop_threads(n);
   std::vector<std::vector<std::uint32_t>> chunk(static_cast<std::size_t>(nthreads));
   std::vector<std::size_t> row_begin(static_cast<std::size_t>(nthreads) + 1, 0);
-#pragma omp parallel num_threads(nthreads) if (nthreads > 1)
   // Contiguous blocks of rows, concatenated in block order below: the list is the same whatever
-  // the thread count. A team smaller than asked for (OMP_DYNAMIC) takes several blocks each.
-  for (auto tid = static_cast<std::size_t>(omp_get_thread_num()); tid < chunk.size();
-       tid += static_cast<std::size_t>(omp_get_num_threads())) {
+  // the thread count.
+#pragma omp parallel num_threads(nthreads) if (nthreads > 1)
+  each_range(chunk.size(), [&](std::size_t tid) {
     const std::size_t lo = n * tid / static_cast<std::size_t>(nthreads);
     const std::size_t hi = n * (tid + 1) / static_cast<std::size_t>(nthreads);
     row_begin[tid] = lo;
@@ -125,7 +125,7 @@ void build_neighbor_list(const Particles& p, const CellGrid& grid, double skin, 
       out.offset[i + 1] = static_cast<std::uint32_t>(row.size());
       mine.insert(mine.end(), row.begin(), row.end());
     }
-  }
+  });
   for (std::size_t i = 0; i < n; ++i)
     out.offset[i + 1] += out.offset[i];
   out.j.resize(out.offset[n]);

@@ -477,11 +477,9 @@ void Simulation::Impl::build_mesh_near() {
     nl.lo = lo;
     nl.hi = hi;
     nl.start.assign(n + 1, 0);
-    // Contiguous blocks of spheres, concatenated in block order below; a team smaller than asked
-    // for (OMP_DYNAMIC) takes several blocks each.
+    // Contiguous blocks of spheres, concatenated in block order below.
 #pragma omp parallel num_threads(nt)
-    for (auto t = static_cast<std::size_t>(omp_get_thread_num()); t < buf.size();
-         t += static_cast<std::size_t>(omp_get_num_threads())) {
+    each_range(buf.size(), [&](std::size_t t) {
       const std::size_t first = n * t / static_cast<std::size_t>(nt);
       const std::size_t last = n * (t + 1) / static_cast<std::size_t>(nt);
       std::vector<std::uint32_t>& out = buf[t];
@@ -489,7 +487,7 @@ void Simulation::Impl::build_mesh_near() {
       for (std::size_t i = first; i < last; ++i)
         nl.start[i + 1] = static_cast<std::uint32_t>(
             mw.grid->near_faces(mw.pose.to_body(p.x[i]), p.r[i] + skin, out));
-    }
+    });
     for (std::size_t i = 0; i < n; ++i)
       nl.start[i + 1] += nl.start[i];
     nl.faces.clear();

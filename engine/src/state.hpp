@@ -2,6 +2,7 @@
 // Engine-internal state shared by the integrator and the force kernels.
 #include <cstdint>
 #include <cstring>
+#include <omp.h>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -26,6 +27,16 @@ inline constexpr std::size_t kParallelMin = 512;
 
 /// Threads of a step's loops over n spheres: all of OpenMP's, or one below kParallelMin.
 int loop_threads(std::size_t n);
+
+/// Inside a parallel region: f(r) for every r in [0, ranges), each on one thread of the team, all
+/// of them even when the team is smaller than asked for (OMP_DYNAMIC, OMP_THREAD_LIMIT). The loops
+/// that split their work into per-thread ranges (the neighbour build, the mesh near lists, the
+/// pair chunks) take their ranges through it.
+template <class F> void each_range(std::size_t ranges, const F& f) {
+  for (auto r = static_cast<std::size_t>(omp_get_thread_num()); r < ranges;
+       r += static_cast<std::size_t>(omp_get_num_threads()))
+    f(r);
+}
 
 /// Boundaries of `parts` contiguous ranges of the items [0, items) of about equal cost, where
 /// cost(a) is the cost of the items before a (non-decreasing, cost(0) = 0): range t is
