@@ -147,29 +147,46 @@ public:
       }
       v.swap(fresh);
     };
-    // Per-sphere slots (meshes x spheres x per): the kept spheres carry theirs to the new slots.
-    auto carry_spheres = [&](auto& v, std::size_t groups, std::size_t per, bool keep) {
-      std::remove_reference_t<decltype(v)> fresh(keep ? groups * n * per : 0);
-      if (keep && !v.empty() && v.size() == groups * n_old * per)
-        for (std::size_t g = 0; g < groups; ++g)
-          for (std::size_t a = 0; a < n; ++a)
-            for (std::size_t c = 0; c < per; ++c)
-              fresh[(g * n + a) * per + c] = v[(g * n_old + order[a]) * per + c];
-      v.swap(fresh);
+    // Per-sphere slots (meshes x spheres x per): the kept spheres carry theirs to the new slots,
+    // written into the spare buffer (allocated once for a sphere count, as the mesh slots of a
+    // mixer are megabytes) in parallel. A (mesh, sphere) whose bit in the gather's mesh_active_ is
+    // clear holds empty slots (find_mesh_active): they are written empty, not read.
+    const bool mask = !mesh_active_stale_ && mesh_active_.size() == n_old && n_meshes <= 64;
+    auto carry_spheres = [&](auto& v, auto& spare, std::size_t groups, std::size_t per, bool keep) {
+      using Slot = typename std::remove_reference_t<decltype(v)>::value_type;
+      if (!keep) {
+        v.clear();
+        return;
+      }
+      const bool had = !v.empty() && v.size() == groups * n_old * per;
+      spare.resize(groups * n * per);
+#pragma omp parallel for schedule(static) if (n >= kParallelMin)
+      for (std::size_t a = 0; a < n; ++a) {
+        const std::uint32_t oa = order[a];
+        for (std::size_t g = 0; g < groups; ++g) {
+          Slot* to = spare.data() + (g * n + a) * per;
+          if (!had || (mask && !((mesh_active_[oa] >> g) & 1u)))
+            std::fill(to, to + per, Slot{});
+          else
+            std::copy_n(v.data() + (g * n_old + oa) * per, per, to);
+        }
+      }
+      v.swap(spare);
     };
     for_each_law([&]<class Law>() {
       LawState<Law>& ls = of<Law>();
       carry_pairs(ls.ph, ls.pairs);
-      carry_spheres(ls.mh, n_meshes, kMeshSlots, ls.walls);
+      carry_spheres(ls.mh, ls.mh_spare, n_meshes, kMeshSlots, ls.walls);
     });
     if (budget_) {
       carry_pairs(pb_, true);
       carry_pairs(pb_open_, true);
-      carry_spheres(mb_, n_meshes, kMeshSlots, true);
+      carry_spheres(mb_, mb_spare_, n_meshes, kMeshSlots, true);
     }
     carry_walls(old_walls, new_walls, order);
     partition_dirty_ = true;
     touched_stale_ = true;
+    mesh_active_stale_ = true;
   }
 
   void remap_walls(const WallNearList& old_walls, const WallNearList& new_walls) override {
@@ -271,6 +288,7 @@ public:
       throw InputError("checkpoint truncated in the contact histories");
     partition_dirty_ = true;
     touched_stale_ = true;
+    mesh_active_stale_ = true;
   }
 
   std::string signature() const override {
@@ -351,6 +369,7 @@ private:
     std::vector<H> ph;                        // aligned with the neighbour list
     std::vector<H> wh;                        // aligned with EngineState::wall_near.walls
     std::vector<MeshSlot> mh;                 // meshes x spheres x kMeshSlots
+    std::vector<MeshSlot> mh_spare;           // remap's buffer for the next mh
     // Its pairs when several laws share the particle pairs: CSR over rows, in list order.
     std::vector<std::uint32_t> rows, row_start, ks;
     // Per particle material, the walls and the meshes whose contacts use this law (ascending),
@@ -468,6 +487,34 @@ private:
     }
   }
 
+  /// mesh_active_[i], bit q: sphere i has faces of mesh q in its near list, or a contact with it in
+  /// some law's slots. Clear bits are the (sphere, mesh) entries the gather can skip without
+  /// reading them: no face to test and no slot to empty. Set after each rebuild and checkpoint
+  /// load (the near lists and the slots move with the spheres); the gather clears a bit once it
+  /// has emptied the slots of a sphere with no near faces, which nothing sets again before the
+  /// next rebuild. Only with near lists and at most 64 meshes; otherwise every bit is set.
+  void find_mesh_active(const EngineState& s) {
+    const std::size_t n = s.p.size(), nmesh = s.meshes.size();
+    mesh_active_.assign(n, ~std::uint64_t{0});
+    mesh_active_stale_ = false;
+    if (!s.mesh_near_lists || nmesh > 64 || s.mesh_near.size() != nmesh) return;
+#pragma omp parallel for schedule(static) if (n >= kParallelMin)
+    for (std::size_t i = 0; i < n; ++i) {
+      std::uint64_t bits = 0;
+      for (std::size_t q = 0; q < nmesh; ++q) {
+        bool busy = s.mesh_near[q].count(i) > 0;
+        for_each_law([&]<class Law>() {
+          const auto& mh = of<Law>().mh;
+          if (busy || mh.size() != nmesh * n * kMeshSlots) return;
+          for (std::size_t c = 0; c < kMeshSlots; ++c)
+            busy = busy || mh[(q * n + i) * kMeshSlots + c].feature != kNoFeature;
+        });
+        if (busy) bits |= std::uint64_t{1} << q;
+      }
+      mesh_active_[i] = bits;
+    }
+  }
+
   /// Per-run and per-rebuild bookkeeping before a force evaluation: the walls per law (once), the
   /// split of the pairs per law (after each rebuild or checkpoint load, several laws only).
   void prepare(const EngineState& s) {
@@ -513,6 +560,7 @@ private:
       });
     }
     partition_dirty_ = false;
+    if (mesh_active_stale_ || mesh_active_.size() != s.p.size()) find_mesh_active(s);
     if (budget_) row_budget_.resize(s.p.size());
     DEMCAL_ASSERT(s.wall_near.start.size() == s.p.size() + 1,
                   "the wall near list was not built for these spheres");
@@ -868,6 +916,7 @@ private:
     s.block_sums.assign(nblocks * ns, WallSums{});
     if constexpr (B) block_budget_.assign(nblocks, EnergyLedger{});
     const Vec3 g = s.gravity;
+    const bool masked = s.mesh_near_lists && nmesh <= 64;
     // Static, as every loop over the spheres of a step: each thread then finds its spheres, pairs
     // and blocks in its own cache from the last loop and the last step (dynamic schedules moved
     // them between cores every step, and two threads ran no faster than one: bench/README.md).
@@ -891,6 +940,7 @@ private:
         }
         const double ri = p.r[i];
         const std::size_t mat = material(p, i), mrow = mat * nm_;
+        std::uint64_t active = mesh_active_[i];
         [[maybe_unused]] EnergyLedger& acc = block;
         if constexpr (B) block += row_budget_[i];
         // One wall-type contact (analytic or mesh) on sphere i; adds the reaction to sum.
@@ -956,6 +1006,8 @@ private:
           using Slot = typename LawState<Law>::MeshSlot;
           LawState<Law>& ls = of<Law>();
           auto one = [&](const std::size_t q) {
+            const std::uint64_t bit = std::uint64_t{1} << (q & 63);
+            if (!(active & bit)) return;
             const MeshWall& mw = s.meshes[q];
             Slot* slots = ls.mh.data() + (q * n + i) * kMeshSlots;
             const std::size_t nc =
@@ -964,8 +1016,10 @@ private:
             // are empty already. Most spheres of a mixer are away from a given mesh, and
             // rewriting their empty slots every step was a tenth of the gather.
             if (nc == 0 && std::all_of(slots, slots + kMeshSlots,
-                                       [](const Slot& sl) { return sl.feature == kNoFeature; }))
+                                       [](const Slot& sl) { return sl.feature == kNoFeature; })) {
+              if (masked && s.mesh_near[q].count(i) == 0) active &= ~bit;
               return;
+            }
             // Histories follow their feature; a contact that slid onto a neighbouring feature
             // (the next triangle, or the shared edge) inherits the spring of the one it came from.
             Slot next[kMeshSlots];
@@ -1012,11 +1066,13 @@ private:
             }
             for (std::size_t c = 0; c < kMeshSlots; ++c)
               slots[c] = c < nc ? next[c] : Slot{};
+            if (masked && nc == 0 && s.mesh_near[q].count(i) == 0) active &= ~bit;
           };
           each<sizeof...(Ws) == 1>(ls.mesh_list[mat], nmesh, one);
         };
         (walls_of.template operator()<Ws>(), ...);
         (meshes_of.template operator()<Ws>(), ...);
+        mesh_active_[i] = active;
         p.f[i] = f;
         p.t[i] = t;
       }
@@ -1053,7 +1109,7 @@ private:
   std::size_t listed_walls_ = 0, listed_meshes_ = 0;
   // Energy budget: slots aligned with the pair list, walls x spheres, meshes x spheres x slots;
   // per-step scratch per sphere row and per block.
-  std::vector<BudgetSlot> pb_, wb_, mb_;
+  std::vector<BudgetSlot> pb_, wb_, mb_, mb_spare_;
   std::vector<std::uint8_t> pb_open_, wb_open_; // the slot holds a contact of the last step
   std::vector<EnergyLedger> row_budget_, block_budget_;
   // pair_chunk's touching pairs of the step (row, list index), twice the list: found, grouped;
@@ -1064,6 +1120,8 @@ private:
   std::vector<std::size_t> chunk_cost_;
   std::vector<std::uint8_t> touched_;
   bool touched_stale_ = true;
+  std::vector<std::uint64_t> mesh_active_; // find_mesh_active
+  bool mesh_active_stale_ = true;
   std::vector<std::uint32_t> pair_row_; // the row (sphere i) of each listed pair
 };
 

@@ -111,6 +111,9 @@ void build_neighbor_list(const Particles& p, const CellGrid& grid, double skin, 
             const int x = ix + dx;
             if (x < 0 || x >= grid.nx) continue;
             const std::size_t cc = static_cast<std::size_t>((z * grid.ny + y) * grid.nx + x);
+            // A cell's slots ascend: where its last is at most i, it holds no partner j > i.
+            // With the slots ordered by cell at each rebuild, that skips the cells before i's.
+            if (start[cc] == start[cc + 1] || items[start[cc + 1] - 1] <= i) continue;
             for (std::uint32_t s = start[cc]; s < start[cc + 1]; ++s) {
               const std::uint32_t jj = items[s];
               // Spheres of one rigid body never touch each other.

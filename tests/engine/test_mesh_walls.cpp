@@ -186,9 +186,10 @@ TEST_CASE("A bed of pairs settles in a rotating mesh bowl and turns with it with
 
 TEST_CASE("Near lists find the same mesh contacts as a grid query at every step",
           "[physics][mesh]") {
-  // A bed of paired particles stirred by a rotating paddle (a closed box mesh) at 20 rad/s: the
-  // near lists must be rebuilt as the paddle turns (its tip moves a skin in a few dozen steps),
-  // and the run must be bit for bit the one that queries the mesh grid for every sphere.
+  // A bed of paired particles stirred by two paddles (closed box meshes) turning at 20 rad/s, on
+  // two threads (600 spheres: the parallel loops): the near lists must be rebuilt
+  // as the paddles turn (a tip moves a skin in a few dozen steps), and the run must be bit for
+  // bit the one that queries the mesh grid for every sphere.
   auto scene = [](bool near_lists) {
     json walls = demcal::testing::vessel_walls(0.03, "steel");
     walls.push_back({{"name", "paddle"},
@@ -198,6 +199,23 @@ TEST_CASE("Near lists find the same mesh contacts as a grid query at every step"
                       {{"type", "box"},
                        {"min", {-0.025, -0.003, 0.004}},
                        {"max", {0.025, 0.003, 0.012}},
+                       {"inward", false},
+                       {"divisions", 3}}},
+                     {"motion",
+                      {{"angular_velocity", 20.0},
+                       {"axis", {0, 0, 1}},
+                       {"origin", {0, 0, 0}},
+                       {"start", 0.05}}}});
+    // A second, one-armed paddle at right angles to the first, clear of it and turning with it:
+    // the skipped (sphere, mesh) entries of the gather and the slots a rebuild carries are per
+    // mesh.
+    walls.push_back({{"name", "cross_paddle"},
+                     {"type", "mesh"},
+                     {"material", "steel"},
+                     {"shape",
+                      {{"type", "box"},
+                       {"min", {-0.003, 0.006, 0.004}},
+                       {"max", {0.003, 0.025, 0.012}},
                        {"inward", false},
                        {"divisions", 3}}},
                      {"motion",
@@ -237,7 +255,7 @@ TEST_CASE("Near lists find the same mesh contacts as a grid query at every step"
         {"walls", walls},
         {"neighbor", {{"mesh_near_lists", near_lists}}},
         {"seed", 11},
-        {"threads", 1},
+        {"threads", 2},
         {"time_step", 1e-5},
         {"duration", 0.15}};
     return demcal::testing::parse(j);
@@ -255,6 +273,8 @@ TEST_CASE("Near lists find the same mesh contacts as a grid query at every step"
               pa.x[i].z != pb.x[i].z || pa.v[i].x != pb.v[i].x || pa.w[i].z != pb.w[i].z;
   CHECK(differ == 0);
   CHECK(with.meshes()[0].torque.z == without.meshes()[0].torque.z);
+  CHECK(with.meshes()[1].torque.z == without.meshes()[1].torque.z);
+  CHECK(std::abs(with.meshes()[1].torque.z) > 0.0);
   // The paddle touched the bed, and the turning paddle forced rebuilds of its own: at 20 rad/s the
   // corners of the bed's box, about 37 mm from the axis, move half the 0.6 mm skin in 41 steps, so
   // the 10000 steps it turns take more than 200 builds whatever the particles do.
