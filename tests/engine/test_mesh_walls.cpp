@@ -192,37 +192,25 @@ TEST_CASE("Near lists find the same mesh contacts as a grid query at every step"
   // bit the one that queries the mesh grid for every sphere.
   auto scene = [](bool near_lists) {
     json walls = demcal::testing::vessel_walls(0.03, "steel");
-    walls.push_back({{"name", "paddle"},
-                     {"type", "mesh"},
-                     {"material", "steel"},
-                     {"shape",
-                      {{"type", "box"},
-                       {"min", {-0.025, -0.003, 0.004}},
-                       {"max", {0.025, 0.003, 0.012}},
-                       {"inward", false},
-                       {"divisions", 3}}},
-                     {"motion",
-                      {{"angular_velocity", 20.0},
-                       {"axis", {0, 0, 1}},
-                       {"origin", {0, 0, 0}},
-                       {"start", 0.05}}}});
+    // A closed box turning about z at 20 rad/s from t = 0.05 s.
+    auto paddle = [](const char* name, const json& lo, const json& hi) {
+      return json{
+          {"name", name},
+          {"type", "mesh"},
+          {"material", "steel"},
+          {"shape",
+           {{"type", "box"}, {"min", lo}, {"max", hi}, {"inward", false}, {"divisions", 3}}},
+          {"motion",
+           {{"angular_velocity", 20.0},
+            {"axis", {0, 0, 1}},
+            {"origin", {0, 0, 0}},
+            {"start", 0.05}}}};
+    };
+    walls.push_back(paddle("paddle", {-0.025, -0.003, 0.004}, {0.025, 0.003, 0.012}));
     // A second, one-armed paddle at right angles to the first, clear of it and turning with it:
     // the skipped (sphere, mesh) entries of the gather and the slots a rebuild carries are per
     // mesh.
-    walls.push_back({{"name", "cross_paddle"},
-                     {"type", "mesh"},
-                     {"material", "steel"},
-                     {"shape",
-                      {{"type", "box"},
-                       {"min", {-0.003, 0.006, 0.004}},
-                       {"max", {0.003, 0.025, 0.012}},
-                       {"inward", false},
-                       {"divisions", 3}}},
-                     {"motion",
-                      {{"angular_velocity", 20.0},
-                       {"axis", {0, 0, 1}},
-                       {"origin", {0, 0, 0}},
-                       {"start", 0.05}}}});
+    walls.push_back(paddle("cross_paddle", {-0.003, 0.006, 0.004}, {0.003, 0.025, 0.012}));
     json j = {
         {"domain", {{"min", {-0.04, -0.04, -0.01}}, {"max", {0.04, 0.04, 0.3}}}},
         {"gravity", {0, 0, -9.81}},
