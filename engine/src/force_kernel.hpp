@@ -538,6 +538,7 @@ private:
       lists_built_ = true;
       listed_walls_ = s.walls.size();
       listed_meshes_ = s.meshes.size();
+      mesh_active_stale_ = true; // bits per mesh: another set of meshes, another word
     }
     if (single_pair_ < 0 && partition_dirty_) {
       const Particles& p = s.p;
