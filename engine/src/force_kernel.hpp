@@ -186,6 +186,16 @@ public:
     carry_walls(old_walls, new_walls, order);
     partition_dirty_ = true;
     touched_stale_ = true;
+    // The slots carried are those of set bits, so the old words, permuted, cover every slot that
+    // holds a contact now: find_mesh_active adds the new near lists to them instead of reading
+    // the slots again.
+    mesh_carried_ = mask;
+    if (mask) {
+      std::vector<std::uint64_t> words(n);
+      for (std::size_t a = 0; a < n; ++a)
+        words[a] = mesh_active_[order[a]];
+      mesh_active_.swap(words);
+    }
     mesh_active_stale_ = true;
   }
 
@@ -289,6 +299,7 @@ public:
     partition_dirty_ = true;
     touched_stale_ = true;
     mesh_active_stale_ = true;
+    mesh_carried_ = false;
   }
 
   std::string signature() const override {
@@ -492,23 +503,31 @@ private:
   /// reading them: no face to test and no slot to empty. Set after each rebuild and checkpoint
   /// load (the near lists and the slots move with the spheres); the gather clears a bit once it
   /// has emptied the slots of a sphere with no near faces, which nothing sets again before the
-  /// next rebuild. Only with near lists and at most 64 meshes; otherwise every bit is set.
+  /// next rebuild. Only with near lists and at most 64 meshes; otherwise every bit is set. After a
+  /// remap that carried only the set bits' slots, those bits stand in for reading the slots: a
+  /// bit set where the slots are empty only costs the gather one visit, which then clears it.
   void find_mesh_active(const EngineState& s) {
     const std::size_t n = s.p.size(), nmesh = s.meshes.size();
-    mesh_active_.assign(n, ~std::uint64_t{0});
+    const bool carried = mesh_carried_ && mesh_active_.size() == n;
+    mesh_carried_ = false;
     mesh_active_stale_ = false;
-    if (!s.mesh_near_lists || nmesh > 64 || s.mesh_near.size() != nmesh) return;
+    if (!s.mesh_near_lists || nmesh > 64 || s.mesh_near.size() != nmesh) {
+      mesh_active_.assign(n, ~std::uint64_t{0});
+      return;
+    }
+    if (!carried) mesh_active_.assign(n, 0);
 #pragma omp parallel for schedule(static) if (n >= kParallelMin)
     for (std::size_t i = 0; i < n; ++i) {
       std::uint64_t bits = 0;
       for (std::size_t q = 0; q < nmesh; ++q) {
-        bool busy = s.mesh_near[q].count(i) > 0;
-        for_each_law([&]<class Law>() {
-          const auto& mh = of<Law>().mh;
-          if (busy || mh.size() != nmesh * n * kMeshSlots) return;
-          for (std::size_t c = 0; c < kMeshSlots; ++c)
-            busy = busy || mh[(q * n + i) * kMeshSlots + c].feature != kNoFeature;
-        });
+        bool busy = s.mesh_near[q].count(i) > 0 || (carried && ((mesh_active_[i] >> q) & 1u));
+        if (!carried)
+          for_each_law([&]<class Law>() {
+            const auto& mh = of<Law>().mh;
+            if (busy || mh.size() != nmesh * n * kMeshSlots) return;
+            for (std::size_t c = 0; c < kMeshSlots; ++c)
+              busy = busy || mh[(q * n + i) * kMeshSlots + c].feature != kNoFeature;
+          });
         if (busy) bits |= std::uint64_t{1} << q;
       }
       mesh_active_[i] = bits;
@@ -539,6 +558,7 @@ private:
       listed_walls_ = s.walls.size();
       listed_meshes_ = s.meshes.size();
       mesh_active_stale_ = true; // bits per mesh: another set of meshes, another word
+      mesh_carried_ = false;
     }
     if (single_pair_ < 0 && partition_dirty_) {
       const Particles& p = s.p;
@@ -1123,6 +1143,7 @@ private:
   bool touched_stale_ = true;
   std::vector<std::uint64_t> mesh_active_; // find_mesh_active
   bool mesh_active_stale_ = true;
+  bool mesh_carried_ = false;           // mesh_active_ holds the words remap carried the slots of
   std::vector<std::uint32_t> pair_row_; // the row (sphere i) of each listed pair
 };
 
